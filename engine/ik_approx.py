@@ -1,0 +1,216 @@
+"""The thesis's polynomial inverse kinematics (eq. 4.6) for the robot's firmware: fit, evaluate, validate.
+
+Each wheel's angle is modelled from its own rod joint, (x_s, y_s, z_s) = T_i − T_i(home) in mm
+(the thesis's sphere centre, taken relative to its normal position so that the fit is well
+conditioned; a shift of origin spans the same 30 polynomials):
+
+    θ = P00 + P10·x + P01·y + P11·x·y + P20·x² + P02·y²,  each P a quartic in z.
+
+The 30 coefficients per wheel follow the order of (4.6): p1..p5 for P00 (z⁴ down to z⁰), then
+P10, P01, P20, P11, P02.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from engine.errors import KinematicsError
+from engine.geometry import N_WHEELS, Geometry
+from engine.kinematics import angles_for_joints, forward, inverse
+from engine.rotations import rotation_matrices
+
+FloatArray = npt.NDArray[np.float64]
+Method = Literal["two-stage", "direct"]
+
+FIT_GRID_XY_MM = 8.0
+"""Half-width of the fit grid in x_s and y_s (thesis 4.3: [x_norm − 8, x_norm + 8] mm)."""
+FIT_GRID_Z_MM = 12.0
+"""Half-height of the fit grid in z_s (thesis 4.3: [z_norm − 12, z_norm + 12] mm)."""
+FIT_GRID_POINTS = 15
+"""Points per axis of the fit grid (thesis 4.3: 15 × 15 × 15)."""
+_Z_POWERS = 4
+"""Order of the polynomial in z of each surface coefficient (thesis 4.3: fourth order)."""
+_SURFACE_TERMS = ("1", "x", "y", "x²", "xy", "y²")
+"""The quadratic surface of (4.5), in the order P00, P10, P01, P20, P11, P02 of (4.6)."""
+
+
+@dataclass(frozen=True)
+class IKApprox:
+    """A fitted eq. (4.6) model: 30 coefficients per wheel."""
+
+    coefficients: FloatArray
+    """(6, 30) p1..p30 per wheel, in the order of eq. (4.6)."""
+    joint_home: FloatArray
+    """(6, 3) ring joints at home in the base frame, mm: the origin of (x_s, y_s, z_s)."""
+    ring_joints: FloatArray
+    """(6, 3) ring joints in the ring frame, mm (to place them for a pose)."""
+    method: Method
+    """How it was fitted: the thesis's "two-stage" or a "direct" least-squares fit."""
+    fingerprint: str
+    """`Geometry.fingerprint()` of the robot it was fitted for."""
+
+    def angles(self, poses: FloatArray) -> FloatArray:
+        """Approximate wheel angles (N, 6) rad for poses (N, 6) [x, y, z mm, rpy rad]."""
+        poses = np.asarray(poses, dtype=np.float64)
+        if poses.ndim != 2 or poses.shape[1] != 6:
+            raise KinematicsError(f"poses must have shape (N, 6), got {poses.shape}")
+        R_base_ring = rotation_matrices(poses[:, 3:])
+        joints = np.einsum("nij,kj->nki", R_base_ring, self.ring_joints) + poses[:, None, :3]
+        return self.angles_from_joints(joints)
+
+    def angles_from_joints(self, joints_base: FloatArray) -> FloatArray:
+        """Approximate wheel angles (N, 6) rad from ring joints (N, 6, 3) in the base frame, mm."""
+        offsets = np.asarray(joints_base, dtype=np.float64) - self.joint_home
+        features = _features(offsets[..., 0], offsets[..., 1], offsets[..., 2])  # (N, 6, 30)
+        return np.einsum("nkf,kf->nk", features, self.coefficients)
+
+
+def _surface(x: FloatArray, y: FloatArray) -> list[FloatArray]:
+    return [np.ones_like(x), x, y, x * x, x * y, y * y]
+
+
+def _features(x: FloatArray, y: FloatArray, z: FloatArray) -> FloatArray:
+    """The 30 terms of (4.6) as the last axis: z⁴·1, z³·1, …, z⁰·1, z⁴·x, …, z⁰·y²."""
+    z_powers = [z**e for e in range(_Z_POWERS, -1, -1)]
+    return np.stack([zp * m for m in _surface(x, y) for zp in z_powers], axis=-1)
+
+
+def fit_grid() -> FloatArray:
+    """The thesis's 15 × 15 × 15 grid of joint offsets (3375, 3), mm, z slowest."""
+    xy = np.linspace(-FIT_GRID_XY_MM, FIT_GRID_XY_MM, FIT_GRID_POINTS)
+    z = np.linspace(-FIT_GRID_Z_MM, FIT_GRID_Z_MM, FIT_GRID_POINTS)
+    Z, X, Y = np.meshgrid(z, xy, xy, indexing="ij")
+    return np.column_stack([X.ravel(), Y.ravel(), Z.ravel()])
+
+
+def fit(geometry: Geometry, method: Method = "two-stage") -> IKApprox:
+    """Fit eq. (4.6) to the exact IK on the thesis's joint grid, for each wheel.
+
+    ``"two-stage"`` is the thesis's procedure (4.3): a quadratic surface (4.5) per z-plane by
+    least squares, then a quartic in z through each surface coefficient. ``"direct"`` fits the
+    same 30 terms to all grid points at once, which minimises the error the firmware sees.
+    Grid points the wheel cannot reach are left out, as in the thesis's figure 4.3.
+    """
+    if method not in ("two-stage", "direct"):
+        raise KinematicsError(f"method must be 'two-stage' or 'direct', got {method!r}")
+    home = geometry.ring_points(np.zeros((1, 6)))[0]
+    grid = fit_grid()
+    joints = home[None, :, :] + grid[:, None, :]  # every wheel's joint moved by the same offset
+    exact = angles_for_joints(geometry, joints)
+    coefficients = np.empty((N_WHEELS, 5 * len(_SURFACE_TERMS)))
+    for wheel in range(N_WHEELS):
+        ok = exact.reachable[:, wheel]
+        x, y, z = grid[ok, 0], grid[ok, 1], grid[ok, 2]
+        theta = exact.angles[ok, wheel]
+        if method == "direct":
+            coefficients[wheel] = np.linalg.lstsq(_features(x, y, z), theta, rcond=None)[0]
+        else:
+            coefficients[wheel] = _fit_two_stage(x, y, z, theta, wheel)
+    return IKApprox(
+        coefficients=coefficients,
+        joint_home=home,
+        ring_joints=geometry.ring_joints.copy(),
+        method=method,
+        fingerprint=geometry.fingerprint(),
+    )
+
+
+def _fit_two_stage(
+    x: FloatArray, y: FloatArray, z: FloatArray, theta: FloatArray, wheel: int
+) -> FloatArray:
+    planes = np.unique(z)
+    plane_z, plane_coefficients = [], []
+    for zc in planes:
+        on = z == zc
+        # A quadratic surface needs six points; a sparse, clipped plane would only add noise.
+        if on.sum() < 3 * len(_SURFACE_TERMS):
+            continue
+        A = np.stack(_surface(x[on], y[on]), axis=-1)
+        plane_coefficients.append(np.linalg.lstsq(A, theta[on], rcond=None)[0])
+        plane_z.append(zc)
+    if len(plane_z) <= _Z_POWERS:
+        raise KinematicsError(
+            f"wheel {wheel}: only {len(plane_z)} z-planes of the fit grid are reachable; "
+            f"a quartic in z needs at least {_Z_POWERS + 1}"
+        )
+    P = np.array(plane_coefficients)  # (planes, 6)
+    out = np.empty((len(_SURFACE_TERMS), _Z_POWERS + 1))
+    for term in range(len(_SURFACE_TERMS)):
+        out[term] = np.polyfit(np.array(plane_z), P[:, term], _Z_POWERS)  # highest power first
+    return out.ravel()
+
+
+@dataclass(frozen=True)
+class Validation:
+    """How far the platform lands from where the approximation aimed it (thesis 4.4)."""
+
+    method: Method
+    """The fit that was validated."""
+    poses: FloatArray
+    """(M, 6) the desired poses."""
+    position_error_mm: FloatArray
+    """(M,) |Δ(x, y, z)| between desired and reached, mm; NaN where not evaluable."""
+    rotation_error_deg: FloatArray
+    """(M,) angle of R_desiredᵀ·R_reached, degrees; NaN where not evaluable."""
+    out_of_range: int
+    """Poses whose approximate angles fell outside the wheel range (FK cannot drive them)."""
+
+    def percentile(self, q: float) -> tuple[float, float]:
+        """(position mm, rotation deg) at percentile ``q``, counting out-of-range as infinite."""
+        pos = np.where(np.isnan(self.position_error_mm), np.inf, self.position_error_mm)
+        rot = np.where(np.isnan(self.rotation_error_deg), np.inf, self.rotation_error_deg)
+        return float(np.percentile(pos, q)), float(np.percentile(rot, q))
+
+
+VALIDATION_POSES = 1000
+"""Poses in a validation run (thesis 4.4: 1,000)."""
+
+
+def validation_poses(geometry: Geometry, count: int = VALIDATION_POSES, seed: int = 0) -> FloatArray:
+    """``count`` random poses in the thesis grid's box that the exact IK reaches in range."""
+    rng = np.random.default_rng(seed)
+    half = np.array([FIT_GRID_XY_MM, FIT_GRID_XY_MM, FIT_GRID_Z_MM, *(3 * [np.pi / 4])])
+    found: list[FloatArray] = []
+    total = 0
+    while total < count:
+        batch = rng.uniform(-half, half, size=(50 * count, 6))
+        batch = batch[inverse(geometry, batch).reachable.all(axis=1)]
+        found.append(batch)
+        total += len(batch)
+    return np.concatenate(found)[:count]
+
+
+def validate(geometry: Geometry, approx: IKApprox, poses: FloatArray) -> Validation:
+    """Drive the exact FK with the approximate angles for ``poses`` (M, 6) and measure the miss."""
+    angles = approx.angles(poses)
+    low, high = geometry.wheel_limits
+    in_range = np.all((angles >= low) & (angles <= high), axis=1)
+    position = np.full(len(poses), np.nan)
+    rotation = np.full(len(poses), np.nan)
+    if in_range.any():
+        # Start at the desired pose: the reached one is near it, and this picks that assembly mode.
+        reached = forward(geometry, angles[in_range], initial=poses[in_range])
+        delta = reached.poses - poses[in_range]
+        pos = np.linalg.norm(delta[:, :3], axis=1)
+        R_rel = np.einsum(
+            "nji,njk->nik",
+            rotation_matrices(poses[in_range, 3:]),
+            rotation_matrices(reached.poses[:, 3:]),
+        )
+        cos_angle = np.clip((np.trace(R_rel, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
+        rot = np.degrees(np.arccos(cos_angle))
+        pos[~reached.converged] = np.nan
+        rot[~reached.converged] = np.nan
+        position[in_range] = pos
+        rotation[in_range] = rot
+    return Validation(
+        method=approx.method,
+        poses=poses,
+        position_error_mm=position,
+        rotation_error_deg=rotation,
+        out_of_range=int((~in_range).sum()),
+    )

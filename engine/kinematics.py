@@ -1,0 +1,274 @@
+"""Exact kinematics of IXI-Play: closed-form inverse, batched Newton forward, analytic Jacobian.
+
+Poses are (N, 6) rows [x, y, z mm, roll, pitch, yaw rad] of the ring's centre relative to home,
+R = Rz(yaw) Ry(pitch) Rx(roll) (thesis eq. 4.8). Wheel angles are (N, 6) rad, θ = 0 with the
+crank horizontal. docs/kinematics.md derives the formulas.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from engine.errors import KinematicsError
+from engine.geometry import N_WHEELS, Geometry
+from engine.rotations import angular_velocity_map, rotation_matrices
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+FK_TOLERANCE_MM = 1e-11
+"""FK stops when every rod's length error | |T_i − P_i| − L_i | is below this, in mm."""
+FK_MAX_ITERATIONS = 30
+"""FK gives up on a pose (converged False) after this many Newton steps."""
+FK_MAX_STEP_MM = 4.0
+"""Longest translation of one FK Newton step, per axis, mm."""
+FK_MAX_STEP_RAD = 0.25
+"""Longest rotation of one FK Newton step, per axis, rad."""
+
+_CHUNK = 1 << 13
+"""Poses per inner batch of `inverse`: keeps the (chunk, 6) temporaries in cache."""
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Wheel angles for N poses."""
+
+    angles: FloatArray
+    """(N, 6) wheel angles in rad, in the wheel range; NaN where `reachable` is False."""
+    reachable: BoolArray
+    """(N, 6) True where the rod can reach the crank circle with θ inside the wheel range."""
+
+
+@dataclass(frozen=True)
+class FKResult:
+    """Poses for N sets of wheel angles."""
+
+    poses: FloatArray
+    """(N, 6) poses [x, y, z mm, roll, pitch, yaw rad]; the last iterate where not converged."""
+    converged: BoolArray
+    """(N,) True where every rod length matches to `FK_TOLERANCE_MM`."""
+    iterations: int
+    """Newton steps taken by the slowest pose of the batch."""
+
+
+def _check_rows(name: str, values: object, low: float | None = None, high: float | None = None) -> FloatArray:
+    """Return ``values`` as a float64 (N, 6) array, or raise naming the row and the value."""
+    array = np.asarray(values, dtype=np.float64)
+    if array.ndim != 2 or array.shape[1] != N_WHEELS:
+        raise KinematicsError(f"{name} must have shape (N, 6), got {array.shape}")
+    bad = ~np.isfinite(array)
+    if bad.any():
+        row, col = np.argwhere(bad)[0]
+        raise KinematicsError(
+            f"{name}[{row}, {col}] = {array[row, col]}: every value must be finite"
+        )
+    if low is not None and high is not None:
+        outside = (array < low) | (array > high)
+        if outside.any():
+            row, col = np.argwhere(outside)[0]
+            raise KinematicsError(
+                f"{name}[{row}, {col}] = {array[row, col]:.6g} rad is outside the wheel range "
+                f"[{low:.6g}, {high:.6g}] rad"
+            )
+    return array
+
+
+def inverse(geometry: Geometry, poses: FloatArray) -> IKResult:
+    """Exact wheel angles for poses (N, 6), in closed form.
+
+    For each wheel, |T − P(θ)|² = L² (thesis eq. 4.4) reduces to a·cos θ + b·sin θ = k with
+    a = 2r d·c, b = 2r d·u, k = |d|² + r² − L², d = T − B. Its root on the branch through home
+    is θ = 2·atan((k − a) / (b + √(a² + b² − k²))), the tangent half-angle form of
+    atan2(b, a) − acos(k / √(a² + b²)) that needs no atan2 and no acos and stays exact at θ = 0.
+    A wheel is unreachable where k² > a² + b² (the sphere misses the circle) or where θ falls
+    outside the wheel range; it then gets NaN.
+    """
+    poses = _check_rows("poses", poses)
+    n = poses.shape[0]
+    angles = np.empty((n, N_WHEELS))
+    reachable = np.empty((n, N_WHEELS), dtype=bool)
+    for start in range(0, n, _CHUNK):
+        stop = min(start + _CHUNK, n)
+        chunk = _angles_from_tangents(geometry, *_half_angle_tangents(geometry, poses[start:stop]))
+        angles[start:stop] = chunk.angles
+        reachable[start:stop] = chunk.reachable
+    return IKResult(angles=angles, reachable=reachable)
+
+
+def _half_angle_tangents(geometry: Geometry, poses: FloatArray) -> tuple[FloatArray, BoolArray]:
+    """tan(θ/2) of the home branch (N, 6) and whether the sphere meets the circle (N, 6)."""
+    R = rotation_matrices(poses[:, 3:])
+    J, B = geometry.ring_joints, geometry.wheel_centers
+    # d = R·J + p − B, one component at a time: (N, 6) arrays, no (N, 6, 3) temporaries.
+    d = [
+        R[:, i, 0:1] * J[:, 0]
+        + R[:, i, 1:2] * J[:, 1]
+        + R[:, i, 2:3] * J[:, 2]
+        + (poses[:, i : i + 1] - B[:, i])
+        for i in range(3)
+    ]
+    return _tangents_from_offsets(geometry, d[0], d[1], d[2])
+
+
+def _tangents_from_offsets(
+    geometry: Geometry, dx: FloatArray, dy: FloatArray, dz: FloatArray
+) -> tuple[FloatArray, BoolArray]:
+    """tan(θ/2) and the intersection test from d = T − B, given per component as (N, 6)."""
+    C, U, r = geometry.crank_dirs, geometry.crank_ups, geometry.wheel_radius
+    a = dx * (2 * r * C[:, 0]) + dy * (2 * r * C[:, 1]) + dz * (2 * r * C[:, 2])
+    b = dx * (2 * r * U[:, 0]) + dy * (2 * r * U[:, 1]) + dz * (2 * r * U[:, 2])
+    k = dx * dx + dy * dy + dz * dz + (r * r - geometry.link_lengths**2)
+    disc = a * a + b * b - k * k
+    ok = disc >= 0.0
+    s = np.sqrt(np.maximum(disc, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (k - a) / (b + s)
+    ok &= np.isfinite(t)
+    return t, ok
+
+
+def angles_for_joints(geometry: Geometry, joints_base: FloatArray) -> IKResult:
+    """Wheel angles that bring each rod's ring end to ``joints_base`` (N, 6, 3), mm, base frame.
+
+    The per-wheel form of `inverse`: wheel i depends only on its own joint, which is the input
+    of the thesis's polynomial model (eq. 4.6) and of its fit.
+    """
+    joints_base = np.asarray(joints_base, dtype=np.float64)
+    if joints_base.ndim != 3 or joints_base.shape[1:] != (N_WHEELS, 3):
+        raise KinematicsError(f"joints_base must have shape (N, 6, 3), got {joints_base.shape}")
+    offsets = joints_base - geometry.wheel_centers
+    t, ok = _tangents_from_offsets(geometry, offsets[..., 0], offsets[..., 1], offsets[..., 2])
+    return _angles_from_tangents(geometry, t, ok)
+
+
+def _angles_from_tangents(geometry: Geometry, t: FloatArray, ok: BoolArray) -> IKResult:
+    low, high = geometry.wheel_limits
+    # |θ| ≤ limit ⇔ |tan(θ/2)| ≤ tan(limit/2): the range test costs no arctan.
+    ok &= (t >= np.tan(low / 2)) & (t <= np.tan(high / 2))
+    theta = np.arctan(t, out=t)
+    theta *= 2.0
+    theta[~ok] = np.nan
+    return IKResult(angles=theta, reachable=ok)
+
+
+def jacobian(geometry: Geometry, poses: FloatArray) -> FloatArray:
+    """dθ/dpose (N, 6, 6) at poses (N, 6): row i is wheel i, columns x, y, z (rad/mm) and roll,
+    pitch, yaw (rad/rad). NaN rows where a wheel is unreachable.
+
+    Differentiating |T − P(θ)|² = L²: n·(dT − P′ dθ) = 0 with n = T − P, so
+    dθ = n·dT / n·P′, and dT = dp + ω × (R·J) with ω = E·d(rpy).
+    """
+    poses = _check_rows("poses", poses)
+    angles = inverse(geometry, poses).angles
+    return _jacobian_at(geometry, poses, angles)
+
+
+def _jacobian_at(geometry: Geometry, poses: FloatArray, angles: FloatArray) -> FloatArray:
+    R = rotation_matrices(poses[:, 3:])
+    q = np.einsum("nij,kj->nki", R, geometry.ring_joints)
+    n_rod = q + poses[:, None, :3] - geometry.crank_points(angles)
+    r = geometry.wheel_radius
+    dP = r * (
+        -np.sin(angles)[..., None] * geometry.crank_dirs
+        + np.cos(angles)[..., None] * geometry.crank_ups
+    )
+    E = angular_velocity_map(poses[:, 3:])
+    rotational = np.einsum("nki,nij->nkj", np.cross(q, n_rod), E)
+    denominator = np.einsum("nki,nki->nk", n_rod, dP)[..., None]
+    return np.concatenate([n_rod, rotational], axis=2) / denominator
+
+
+def forward(
+    geometry: Geometry, angles: FloatArray, initial: FloatArray | None = None
+) -> FKResult:
+    """Poses (N, 6) for wheel angles (N, 6) rad, by batched, damped Newton on the rod constraints.
+
+    The residual is F_i(p) = (|T_i(p) − P_i|² − L_i²) / 2, whose gradient is [n_i, (q_i × n_i)ᵀE]
+    (n_i = T_i − P_i the rod, q_i = R·J_i); each step solves the N 6×6 systems at once. A step is
+    shortened to at most `FK_MAX_STEP_MM` and `FK_MAX_STEP_RAD` so that a far start cannot jump
+    to another assembly mode. Starts from ``initial`` (N, 6), or home. A pose converges when every
+    rod length matches to `FK_TOLERANCE_MM`; after `FK_MAX_ITERATIONS` steps the others are
+    returned with ``converged`` False. Angles must lie in the wheel range.
+    """
+    low, high = geometry.wheel_limits
+    angles = _check_rows("angles", angles, low, high)
+    n = angles.shape[0]
+    if initial is None:
+        # Home, moved by the first-order step θ = J(home)·pose: one 6×6 product that saves
+        # Newton about one and a half of its five or six steps.
+        poses = angles @ np.linalg.inv(jacobian(geometry, np.zeros((1, 6)))[0]).T
+    else:
+        poses = _check_rows("initial", initial).copy()
+        if poses.shape[0] != n:
+            raise KinematicsError(
+                f"initial must have one pose per row of angles ({n}), got {poses.shape[0]}"
+            )
+    # Structure of arrays: every quantity is an (n, 6) array per component, which numpy runs
+    # about twice as fast as (n, 6, 3) stacks with their 3-long inner axis.
+    crank = geometry.crank_points(angles)
+    Px, Py, Pz = crank[..., 0], crank[..., 1], crank[..., 2]
+    Jx, Jy, Jz = geometry.ring_joints.T
+    L2 = geometry.link_lengths**2
+    active = np.arange(n)
+    converged = np.zeros(n, dtype=bool)
+    iterations = 0
+    while active.size:
+        p = poses[active]
+        cr, sr = np.cos(p[:, 3:4]), np.sin(p[:, 3:4])
+        cp, sp = np.cos(p[:, 4:5]), np.sin(p[:, 4:5])
+        cy, sy = np.cos(p[:, 5:6]), np.sin(p[:, 5:6])
+        # q = R·J (thesis eq. 4.8), R = Rz(yaw) Ry(pitch) Rx(roll).
+        qx = (cp * cy) * Jx + (sr * sp * cy - cr * sy) * Jy + (cr * sp * cy + sr * sy) * Jz
+        qy = (cp * sy) * Jx + (sr * sp * sy + cr * cy) * Jy + (cr * sp * sy - sr * cy) * Jz
+        qz = -sp * Jx + (sr * cp) * Jy + (cr * cp) * Jz
+        # The rod is n = q + e with e = p − P, the crank point seen from the ring's centre.
+        ex, ey, ez = p[:, 0:1] - Px, p[:, 1:2] - Py, p[:, 2:3] - Pz
+        nx, ny, nz = qx + ex, qy + ey, qz + ez
+        residual = 0.5 * (nx * nx + ny * ny + nz * nz - L2)
+        # |n| − L = 2·residual / (|n| + L) ≈ residual / L near the solution.
+        done = np.abs(residual).max(axis=1) < FK_TOLERANCE_MM * geometry.link_lengths.min()
+        converged[active[done]] = True
+        if done.all() or iterations == FK_MAX_ITERATIONS:
+            break
+        if done.any():
+            keep = ~done
+            active, p, residual = active[keep], p[keep], residual[keep]
+            Px, Py, Pz = Px[keep], Py[keep], Pz[keep]
+            qx, qy, qz, ex, ey, ez, nx, ny, nz = (
+                a[keep] for a in (qx, qy, qz, ex, ey, ez, nx, ny, nz)
+            )
+            cp, sp, cy, sy = cp[keep], sp[keep], cy[keep], sy[keep]
+        # m = q × n = q × e, since q × q = 0; then m·E maps it onto d(roll, pitch, yaw).
+        mx = qy * ez - qz * ey
+        my = qz * ex - qx * ez
+        mz = qx * ey - qy * ex
+        gradient = np.stack(
+            (nx, ny, nz, mx * (cp * cy) + my * (cp * sy) - mz * sp, my * cy - mx * sy, mz),
+            axis=-1,
+        )
+        step = _solve_batched(gradient, residual)
+        scale = np.minimum(
+            FK_MAX_STEP_MM / np.maximum(np.abs(step[:, :3]).max(axis=1), 1e-300),
+            FK_MAX_STEP_RAD / np.maximum(np.abs(step[:, 3:]).max(axis=1), 1e-300),
+        )
+        step *= np.minimum(scale, 1.0)[:, None]
+        poses[active] = p - step
+        iterations += 1
+    return FKResult(poses=poses, converged=converged, iterations=iterations)
+
+
+def _solve_batched(A: FloatArray, b: FloatArray) -> FloatArray:
+    """Solve A x = b for a batch A (N, 6, 6), b (N, 6); a singular system gives a NaN row."""
+    try:
+        return np.linalg.solve(A, b[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        out = np.full_like(b, np.nan)
+        for i in range(A.shape[0]):
+            try:
+                out[i] = np.linalg.solve(A[i], b[i])
+            except np.linalg.LinAlgError:
+                continue
+        return out

@@ -1,0 +1,50 @@
+"""Roll-pitch-yaw rotations of the ring, vectorized over N poses (thesis eq. 4.8)."""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+
+
+def rotation_matrices(rpy_rad: FloatArray) -> FloatArray:
+    """R = Rz(yaw) Ry(pitch) Rx(roll) for each row of ``rpy_rad`` (N, 3); returns (N, 3, 3).
+
+    Written out entry by entry as in the thesis's H_trans (4.8): it is several times faster
+    than composing three stacked matrices, and the test suite checks it against scipy.
+    """
+    roll, pitch, yaw = rpy_rad[:, 0], rpy_rad[:, 1], rpy_rad[:, 2]
+    cr, sr = np.cos(roll), np.sin(roll)
+    cp, sp = np.cos(pitch), np.sin(pitch)
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    R = np.empty((rpy_rad.shape[0], 3, 3))
+    R[:, 0, 0] = cp * cy
+    R[:, 0, 1] = sr * sp * cy - cr * sy
+    R[:, 0, 2] = cr * sp * cy + sr * sy
+    R[:, 1, 0] = cp * sy
+    R[:, 1, 1] = sr * sp * sy + cr * cy
+    R[:, 1, 2] = cr * sp * sy - sr * cy
+    R[:, 2, 0] = -sp
+    R[:, 2, 1] = sr * cp
+    R[:, 2, 2] = cr * cp
+    return R
+
+
+def angular_velocity_map(rpy_rad: FloatArray) -> FloatArray:
+    """E (N, 3, 3) with ω_base = E · d(roll, pitch, yaw)/dt for R = Rz(yaw) Ry(pitch) Rx(roll).
+
+    Column 0 is Rz Ry x̂ (roll turns about the twice-rotated x axis), column 1 is Rz ŷ,
+    column 2 is ẑ. Singular at pitch = ±π/2, far outside the robot's workspace.
+    """
+    pitch, yaw = rpy_rad[:, 1], rpy_rad[:, 2]
+    cp, sp = np.cos(pitch), np.sin(pitch)
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    E = np.zeros((rpy_rad.shape[0], 3, 3))
+    E[:, 0, 0] = cp * cy
+    E[:, 1, 0] = cp * sy
+    E[:, 2, 0] = -sp
+    E[:, 0, 1] = -sy
+    E[:, 1, 1] = cy
+    E[:, 2, 2] = 1.0
+    return E

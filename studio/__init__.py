@@ -1,0 +1,1 @@
+"""IXI Motion Studio: every side effect (CLI, files, service, editor, robot link)."""
