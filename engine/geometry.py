@@ -16,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from engine.errors import GeometryError
-from engine.rotations import rotation_matrices
+from engine.rotations import place
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -134,14 +134,15 @@ class Geometry:
         angles = np.asarray(angles, dtype=np.float64)
         assert angles.ndim == 2 and angles.shape[1] == N_WHEELS, angles.shape
         cos, sin = np.cos(angles)[..., None], np.sin(angles)[..., None]
-        return self.wheel_centers + self.wheel_radius * (cos * self.crank_dirs + sin * self.crank_ups)
+        return self.wheel_centers + self.wheel_radius * (
+            cos * self.crank_dirs + sin * self.crank_ups
+        )
 
     def ring_points(self, poses: FloatArray) -> FloatArray:
         """Ring joints T_i (N, 6, 3) in the base frame for poses (N, 6) [x, y, z mm, rpy rad]."""
         poses = np.asarray(poses, dtype=np.float64)
         assert poses.ndim == 2 and poses.shape[1] == 6, poses.shape
-        R_base_ring = rotation_matrices(poses[:, 3:])
-        return np.einsum("nij,kj->nki", R_base_ring, self.ring_joints) + poses[:, None, :3]
+        return place(self.ring_joints, poses)
 
     def fingerprint(self) -> str:
         """A stable SHA-256 (hex) of every number that defines the robot: keys caches and approvals.
@@ -175,7 +176,11 @@ class _Profile:
 
     def number(self, dotted: str) -> float:
         value = self._get(dotted)
-        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int | float)
+            or not math.isfinite(value)
+        ):
             raise GeometryError(f"{dotted} = {value!r} must be a finite number")
         return float(value)
 
@@ -197,7 +202,11 @@ class _Profile:
             raise GeometryError(f"{dotted} = {value!r} must be a list of {count} numbers")
         out = []
         for i, item in enumerate(value):
-            if isinstance(item, bool) or not isinstance(item, int | float) or not math.isfinite(item):
+            if (
+                isinstance(item, bool)
+                or not isinstance(item, int | float)
+                or not math.isfinite(item)
+            ):
                 raise GeometryError(f"{dotted}[{i}] = {item!r} must be a finite number")
             out.append(float(item))
         return out

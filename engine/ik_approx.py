@@ -1,4 +1,4 @@
-"""The thesis's polynomial inverse kinematics (eq. 4.6) for the robot's firmware: fit, evaluate, validate.
+"""The thesis's polynomial IK (eq. 4.6) for the robot's firmware: fit, evaluate, validate.
 
 Each wheel's angle is modelled from its own rod joint, (x_s, y_s, z_s) = T_i − T_i(home) in mm
 (the thesis's sphere centre, taken relative to its normal position so that the fit is well
@@ -21,7 +21,7 @@ import numpy.typing as npt
 from engine.errors import KinematicsError
 from engine.geometry import N_WHEELS, Geometry
 from engine.kinematics import angles_for_joints, forward, inverse
-from engine.rotations import rotation_matrices
+from engine.rotations import place, rotation_matrices
 
 FloatArray = npt.NDArray[np.float64]
 Method = Literal["two-stage", "direct"]
@@ -58,15 +58,14 @@ class IKApprox:
         poses = np.asarray(poses, dtype=np.float64)
         if poses.ndim != 2 or poses.shape[1] != 6:
             raise KinematicsError(f"poses must have shape (N, 6), got {poses.shape}")
-        R_base_ring = rotation_matrices(poses[:, 3:])
-        joints = np.einsum("nij,kj->nki", R_base_ring, self.ring_joints) + poses[:, None, :3]
-        return self.angles_from_joints(joints)
+        return self.angles_from_joints(place(self.ring_joints, poses))
 
     def angles_from_joints(self, joints_base: FloatArray) -> FloatArray:
         """Approximate wheel angles (N, 6) rad from ring joints (N, 6, 3) in the base frame, mm."""
         offsets = np.asarray(joints_base, dtype=np.float64) - self.joint_home
         features = _features(offsets[..., 0], offsets[..., 1], offsets[..., 2])  # (N, 6, 30)
-        return np.einsum("nkf,kf->nk", features, self.coefficients)
+        angles: FloatArray = np.einsum("nkf,kf->nk", features, self.coefficients)
+        return angles
 
 
 def _surface(x: FloatArray, y: FloatArray) -> list[FloatArray]:
@@ -158,19 +157,28 @@ class Validation:
     """(M,) angle of R_desiredᵀ·R_reached, degrees; NaN where not evaluable."""
     out_of_range: int
     """Poses whose approximate angles fell outside the wheel range (FK cannot drive them)."""
+    unconverged: int
+    """Poses for which FK found no pose for the approximate angles (the rods cannot close)."""
 
     def percentile(self, q: float) -> tuple[float, float]:
-        """(position mm, rotation deg) at percentile ``q``, counting out-of-range as infinite."""
+        """(position mm, rotation deg) at percentile ``q``; a pose that could not be evaluated
+        (out of range, or FK did not close) counts as an infinite error."""
         pos = np.where(np.isnan(self.position_error_mm), np.inf, self.position_error_mm)
         rot = np.where(np.isnan(self.rotation_error_deg), np.inf, self.rotation_error_deg)
-        return float(np.percentile(pos, q)), float(np.percentile(rot, q))
+        # inverted_cdf picks a sample (no interpolation), so an infinite one stays infinite.
+        return (
+            float(np.percentile(pos, q, method="inverted_cdf")),
+            float(np.percentile(rot, q, method="inverted_cdf")),
+        )
 
 
 VALIDATION_POSES = 1000
 """Poses in a validation run (thesis 4.4: 1,000)."""
 
 
-def validation_poses(geometry: Geometry, count: int = VALIDATION_POSES, seed: int = 0) -> FloatArray:
+def validation_poses(
+    geometry: Geometry, count: int = VALIDATION_POSES, seed: int = 0
+) -> FloatArray:
     """``count`` random poses in the thesis grid's box that the exact IK reaches in range."""
     rng = np.random.default_rng(seed)
     half = np.array([FIT_GRID_XY_MM, FIT_GRID_XY_MM, FIT_GRID_Z_MM, *(3 * [np.pi / 4])])
@@ -191,6 +199,7 @@ def validate(geometry: Geometry, approx: IKApprox, poses: FloatArray) -> Validat
     in_range = np.all((angles >= low) & (angles <= high), axis=1)
     position = np.full(len(poses), np.nan)
     rotation = np.full(len(poses), np.nan)
+    unconverged = 0
     if in_range.any():
         # Start at the desired pose: the reached one is near it, and this picks that assembly mode.
         reached = forward(geometry, angles[in_range], initial=poses[in_range])
@@ -201,10 +210,20 @@ def validate(geometry: Geometry, approx: IKApprox, poses: FloatArray) -> Validat
             rotation_matrices(poses[in_range, 3:]),
             rotation_matrices(reached.poses[:, 3:]),
         )
-        cos_angle = np.clip((np.trace(R_rel, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
-        rot = np.degrees(np.arccos(cos_angle))
+        # atan2(sin, cos) of the relative rotation: exact near zero, where arccos is not.
+        cos_angle = (np.trace(R_rel, axis1=1, axis2=2) - 1.0) / 2.0
+        sin_axis = 0.5 * np.stack(
+            [
+                R_rel[:, 2, 1] - R_rel[:, 1, 2],
+                R_rel[:, 0, 2] - R_rel[:, 2, 0],
+                R_rel[:, 1, 0] - R_rel[:, 0, 1],
+            ],
+            axis=1,
+        )
+        rot = np.degrees(np.arctan2(np.linalg.norm(sin_axis, axis=1), cos_angle))
         pos[~reached.converged] = np.nan
         rot[~reached.converged] = np.nan
+        unconverged = int((~reached.converged).sum())
         position[in_range] = pos
         rotation[in_range] = rot
     return Validation(
@@ -213,4 +232,5 @@ def validate(geometry: Geometry, approx: IKApprox, poses: FloatArray) -> Validat
         position_error_mm=position,
         rotation_error_deg=rotation,
         out_of_range=int((~in_range).sum()),
+        unconverged=unconverged,
     )

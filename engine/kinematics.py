@@ -14,7 +14,7 @@ import numpy.typing as npt
 
 from engine.errors import KinematicsError
 from engine.geometry import N_WHEELS, Geometry
-from engine.rotations import angular_velocity_map, rotation_matrices
+from engine.rotations import angular_velocity_map, place, rotation_matrices
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -54,7 +54,9 @@ class FKResult:
     """Newton steps taken by the slowest pose of the batch."""
 
 
-def _check_rows(name: str, values: object, low: float | None = None, high: float | None = None) -> FloatArray:
+def _check_rows(
+    name: str, values: object, low: float | None = None, high: float | None = None
+) -> FloatArray:
     """Return ``values`` as a float64 (N, 6) array, or raise naming the row and the value."""
     array = np.asarray(values, dtype=np.float64)
     if array.ndim != 2 or array.shape[1] != N_WHEELS:
@@ -167,8 +169,7 @@ def jacobian(geometry: Geometry, poses: FloatArray) -> FloatArray:
 
 
 def _jacobian_at(geometry: Geometry, poses: FloatArray, angles: FloatArray) -> FloatArray:
-    R = rotation_matrices(poses[:, 3:])
-    q = np.einsum("nij,kj->nki", R, geometry.ring_joints)
+    q = place(geometry.ring_joints, poses) - poses[:, None, :3]
     n_rod = q + poses[:, None, :3] - geometry.crank_points(angles)
     r = geometry.wheel_radius
     dP = r * (
@@ -178,12 +179,11 @@ def _jacobian_at(geometry: Geometry, poses: FloatArray, angles: FloatArray) -> F
     E = angular_velocity_map(poses[:, 3:])
     rotational = np.einsum("nki,nij->nkj", np.cross(q, n_rod), E)
     denominator = np.einsum("nki,nki->nk", n_rod, dP)[..., None]
-    return np.concatenate([n_rod, rotational], axis=2) / denominator
+    J: FloatArray = np.concatenate([n_rod, rotational], axis=2) / denominator
+    return J
 
 
-def forward(
-    geometry: Geometry, angles: FloatArray, initial: FloatArray | None = None
-) -> FKResult:
+def forward(geometry: Geometry, angles: FloatArray, initial: FloatArray | None = None) -> FKResult:
     """Poses (N, 6) for wheel angles (N, 6) rad, by batched, damped Newton on the rod constraints.
 
     The residual is F_i(p) = (|T_i(p) − P_i|² − L_i²) / 2, whose gradient is [n_i, (q_i × n_i)ᵀE]
@@ -263,7 +263,8 @@ def forward(
 def _solve_batched(A: FloatArray, b: FloatArray) -> FloatArray:
     """Solve A x = b for a batch A (N, 6, 6), b (N, 6); a singular system gives a NaN row."""
     try:
-        return np.linalg.solve(A, b[..., None])[..., 0]
+        x: FloatArray = np.linalg.solve(A, b[..., None])[..., 0].astype(np.float64, copy=False)
+        return x
     except np.linalg.LinAlgError:
         out = np.full_like(b, np.nan)
         for i in range(A.shape[0]):

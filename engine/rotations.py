@@ -48,3 +48,13 @@ def angular_velocity_map(rpy_rad: FloatArray) -> FloatArray:
     E[:, 1, 1] = cy
     E[:, 2, 2] = 1.0
     return E
+
+
+def place(points_ring: FloatArray, poses: FloatArray) -> FloatArray:
+    """Points fixed in the ring frame (K, 3), in the base frame for poses (N, 6): (N, K, 3).
+
+    p_base = R_base_ring · p_ring + t, with t = poses[:, :3] in mm.
+    """
+    R_base_ring = rotation_matrices(poses[:, 3:])
+    placed: FloatArray = (R_base_ring @ points_ring.T).transpose(0, 2, 1) + poses[:, None, :3]
+    return placed

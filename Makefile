@@ -1,0 +1,51 @@
+# IXI Motion Studio. The README's two commands: `make studio` and `make test`.
+# Each sets up .venv from nothing (Python >= 3.11) before it runs.
+
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+# The stamp is newer than pyproject.toml once the project and its test extras are installed.
+STAMP := $(VENV)/.installed
+
+.PHONY: studio test lint typecheck pytest bench figures clean
+
+$(STAMP): pyproject.toml
+	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "IXI Motion Studio needs Python >= 3.11; set PYTHON=python3.11 (or newer)")'
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+## studio: set up and start what the studio has so far (the robot profile and the CLI).
+studio: $(STAMP)
+	$(BIN)/ixi-studio info
+	@echo
+	@echo "The editor and the service arrive with later issues. Until then, try:"
+	@echo "  $(BIN)/ixi-studio ik 3 3 3 5 5 5 --deg"
+	@echo "  $(BIN)/ixi-studio fk 0.1 0.1 0.1 0.1 0.1 0.1"
+	@echo "  $(BIN)/ixi-studio ik validate"
+
+## test: lint, format check, type check and the test suite.
+test: lint typecheck pytest
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+typecheck: $(STAMP)
+	$(BIN)/mypy
+
+pytest: $(STAMP)
+	$(BIN)/pytest
+
+## bench: the speed figures of docs/performance.md.
+bench: $(STAMP)
+	$(BIN)/python benchmarks/bench_kinematics.py
+
+## figures: redraw the figures of docs/ (needs the docs extra: matplotlib).
+figures: $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[test,docs]'
+	$(BIN)/python scripts/draw_conventions.py
+
+clean:
+	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache *.egg-info

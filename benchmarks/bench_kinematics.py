@@ -1,0 +1,255 @@
+"""Benchmark the exact IK and FK of engine.kinematics against plain per-pose Python loops.
+
+Run from the repository root: ``python benchmarks/bench_kinematics.py [--json PATH]``. All
+figures come from the same run, side by side, on one core: the BLAS/OpenMP pools are set to one
+thread before numpy is imported. A rate is the median of ``--repeats`` time.perf_counter timings.
+"""
+
+from __future__ import annotations
+
+import os
+
+# One core: the thread pools read these when numpy is imported, so set them first.
+os.environ["OMP_NUM_THREADS"] = "1"
+os.environ["OPENBLAS_NUM_THREADS"] = "1"
+os.environ["MKL_NUM_THREADS"] = "1"
+
+import argparse
+import json
+import math
+import platform
+import statistics
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from engine.geometry import Geometry
+from engine.kinematics import (
+    FK_MAX_ITERATIONS,
+    FK_MAX_STEP_MM,
+    FK_MAX_STEP_RAD,
+    FK_TOLERANCE_MM,
+    forward,
+    inverse,
+    jacobian,
+)
+
+FloatArray = npt.NDArray[np.float64]
+THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+BOX = np.array([8.0, 8.0, 12.0, math.pi / 4, math.pi / 4, math.pi / 4])
+"""Half-widths of the thesis's pose box: x, y ±8 mm, z ±12 mm, roll/pitch/yaw ±π/4 rad."""
+IK_TARGET = 2_000_000.0
+FK_TARGET = 150_000.0
+
+
+def reachable_poses(geometry: Geometry, rng: np.random.Generator, n: int) -> FloatArray:
+    """``n`` poses drawn uniformly in the box whose six wheels are all reachable."""
+    kept: list[FloatArray] = []
+    while sum(len(k) for k in kept) < n:
+        poses = rng.uniform(-BOX, BOX, size=(max(n, 1024), 6))
+        kept.append(poses[inverse(geometry, poses).reachable.all(axis=1)])
+    return np.concatenate(kept)[:n]
+
+
+def timed(
+    name: str, fn: Callable[[], object], count: int, repeats: int, unit: str
+) -> dict[str, Any]:
+    """Call ``fn`` ``repeats`` times; the median and min-max of ``count`` / seconds."""
+    rates = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        rates.append(count / (time.perf_counter() - start))
+    median = statistics.median(rates)
+    return {"name": name, "unit": unit, "count": count, "median": median, "min": min(rates),
+            "max": max(rates), "all": rates}  # fmt: skip
+
+
+def rpy_matrix(roll: float, pitch: float, yaw: float) -> list[list[float]]:
+    """R = Rz(yaw) Ry(pitch) Rx(roll) with `math`, as nested lists."""
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cw, sw = math.cos(yaw), math.sin(yaw)
+    return [
+        [cp * cw, sr * sp * cw - cr * sw, cr * sp * cw + sr * sw],
+        [cp * sw, sr * sp * sw + cr * cw, cr * sp * sw - sr * cw],
+        [-sp, sr * cp, cr * cp],
+    ]
+
+
+def ik_loop(geometry: Geometry, poses: list[list[float]]) -> list[list[float]]:
+    """The closed-form IK of `inverse`, one pose and one wheel at a time, with `math`."""
+    r, (low, high) = geometry.wheel_radius, geometry.wheel_limits
+    arrays = (geometry.ring_joints, geometry.wheel_centers, geometry.crank_dirs, geometry.crank_ups)
+    wheels = list(zip(*(a.tolist() for a in arrays), geometry.link_lengths.tolist(), strict=True))
+    out = []
+    for x, y, z, roll, pitch, yaw in poses:
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rpy_matrix(roll, pitch, yaw)
+        row = []
+        for (jx, jy, jz), (bx, by, bz), (cx, cy, cz), (ux, uy, uz), length in wheels:
+            # d = T − B with T = R·J + p.
+            dx = r00 * jx + r01 * jy + r02 * jz + x - bx
+            dy = r10 * jx + r11 * jy + r12 * jz + y - by
+            dz = r20 * jx + r21 * jy + r22 * jz + z - bz
+            a = 2 * r * (dx * cx + dy * cy + dz * cz)
+            b = 2 * r * (dx * ux + dy * uy + dz * uz)
+            k = dx * dx + dy * dy + dz * dz + r * r - length * length
+            disc = a * a + b * b - k * k
+            theta = math.nan
+            if disc >= 0.0 and (denominator := b + math.sqrt(disc)) != 0.0:
+                theta = 2 * math.atan((k - a) / denominator)
+                if not low <= theta <= high:
+                    theta = math.nan
+            row.append(theta)
+        out.append(row)
+    return out
+
+
+def fk_loop(geometry: Geometry, angles: FloatArray) -> tuple[FloatArray, int]:
+    """The damped Newton of `forward`, one pose at a time, one 6×6 np.linalg.solve per step.
+
+    Returns the poses (NaN rows where not converged) and the most steps any pose took.
+    """
+    J, L2, r = geometry.ring_joints, geometry.link_lengths**2, geometry.wheel_radius
+    B, C, U = geometry.wheel_centers, geometry.crank_dirs, geometry.crank_ups
+    # The test of `forward`: |residual| = ||n|² − L²|/2 ≈ L·||n| − L| below L_min·FK_TOLERANCE_MM.
+    tolerance = FK_TOLERANCE_MM * float(geometry.link_lengths.min())
+    # The start of `forward`: home moved by the first-order step θ = J(home)·pose.
+    first_order = np.linalg.inv(jacobian(geometry, np.zeros((1, 6)))[0]).T
+    out = np.full_like(angles, np.nan)
+    most = 0
+    for i, theta in enumerate(angles):
+        P = B + r * (np.cos(theta)[:, None] * C + np.sin(theta)[:, None] * U)
+        p = theta @ first_order
+        for steps in range(FK_MAX_ITERATIONS + 1):
+            q = J @ np.array(rpy_matrix(p[3], p[4], p[5])).T
+            n = q + (p[:3] - P)
+            residual = 0.5 * ((n * n).sum(axis=1) - L2)
+            done = bool(np.abs(residual).max() < tolerance)
+            if done or steps == FK_MAX_ITERATIONS:
+                out[i] = p if done else np.nan
+                most = max(most, steps)
+                break
+            cp, sp, cw, sw = math.cos(p[4]), math.sin(p[4]), math.cos(p[5]), math.sin(p[5])
+            E = np.array([[cp * cw, -sw, 0.0], [cp * sw, cw, 0.0], [-sp, 0.0, 1.0]])
+            try:
+                step = np.linalg.solve(np.hstack((n, np.cross(q, n) @ E)), residual)
+            except np.linalg.LinAlgError:
+                break
+            scale = min(
+                FK_MAX_STEP_MM / max(float(np.abs(step[:3]).max()), 1e-300),
+                FK_MAX_STEP_RAD / max(float(np.abs(step[3:]).max()), 1e-300),
+                1.0,
+            )
+            p = p - scale * step
+    return out, most
+
+
+def main() -> None:
+    """Measure every figure side by side, print the table, optionally write the JSON."""
+    parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    parser.add_argument("--ik-poses", type=int, default=1_000_000)
+    parser.add_argument("--fk-solves", type=int, default=100_000)
+    parser.add_argument("--loop-poses", type=int, default=20_000, help="plain-Python IK poses")
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--json", metavar="PATH", help="also write the figures as JSON")
+    args = parser.parse_args()
+    geometry, rng, repeats = Geometry.default(), np.random.default_rng(args.seed), args.repeats
+
+    # 1-2. IK: batched, then the per-pose loop on the first --loop-poses of the same poses.
+    poses = rng.uniform(-BOX, BOX, size=(args.ik_poses, 6))
+    inverse(geometry, poses[:10_000])  # warm-up
+    ik = timed("IK engine.kinematics.inverse", lambda: inverse(geometry, poses),
+               args.ik_poses, repeats, "poses/s")  # fmt: skip
+    n_loop = min(args.loop_poses, args.ik_poses)
+    loop_input = poses[:n_loop].tolist()  # Python floats, as a per-pose caller would hold
+    ik_base = timed("IK plain-Python loop (math)", lambda: ik_loop(geometry, loop_input),
+                    n_loop, repeats, "poses/s")  # fmt: skip
+    expected = inverse(geometry, poses[:n_loop])
+    ik_error = np.abs(np.array(ik_loop(geometry, loop_input)) - expected.angles)[expected.reachable]
+    assert np.all(ik_error <= 1e-12), f"IK loop differs from inverse by {ik_error.max():.3g} rad"
+
+    # 3-4. FK on the wheel angles of reachable poses: batched, then the per-pose loop.
+    truth = reachable_poses(geometry, rng, args.fk_solves)
+    angles = inverse(geometry, truth).angles
+    forward(geometry, angles[:1000])  # warm-up
+    results = []
+    fk = timed("FK engine.kinematics.forward", lambda: results.append(forward(geometry, angles)),
+               args.fk_solves, repeats, "solves/s")  # fmt: skip
+    result = results[-1]
+    error = np.abs(result.poses - truth).max(axis=1)
+    n_fk = min(2000, args.fk_solves)
+    fk_base = timed("FK plain-Python loop (6x6 solve)", lambda: fk_loop(geometry, angles[:n_fk]),
+                    n_fk, repeats, "solves/s")  # fmt: skip
+    loop_poses, loop_most = fk_loop(geometry, angles[:n_fk])
+    both = result.converged[:n_fk] & np.isfinite(loop_poses).all(axis=1)
+    fk_gap = float(np.abs(loop_poses[both] - result.poses[:n_fk][both]).max(initial=0.0))
+    assert fk_gap <= 1e-9, f"FK loop differs from forward by {fk_gap:.3g}"
+
+    # 5. Targets, machine, report.
+    ik |= {"target": IK_TARGET, "pass": ik["median"] >= IK_TARGET}
+    fk |= {"target": FK_TARGET, "pass": fk["median"] >= FK_TARGET}
+    ik_base["max_abs_error_rad"] = float(ik_error.max(initial=0.0))
+    fk_base |= {"max_abs_gap": fk_gap, "max_iterations": loop_most}
+    round_trip = {f"p{q}": float(np.percentile(error, q)) for q in (50, 99, 100)}
+    round_trip["fraction_above_1e-6"] = float((error > 1e-6).mean())
+    machine = {"processor": platform.processor() or platform.machine(),
+               "cpu_count": os.cpu_count(), "numpy": np.__version__,
+               "python": platform.python_version(),
+               "threads": {var: os.environ[var] for var in THREAD_VARS}}  # fmt: skip
+    report: dict[str, Any] = {
+        "machine": machine,
+        "args": vars(args),
+        "ik": ik,
+        "ik_baseline": ik_base,
+        "ik_speedup": ik["median"] / ik_base["median"],
+        "fk": fk,
+        "fk_baseline": fk_base,
+        "fk_speedup": fk["median"] / fk_base["median"],
+        "fk_converged_fraction": float(result.converged.mean()),
+        "fk_max_iterations": result.iterations,
+        "fk_round_trip_error": round_trip,
+    }
+    lines = [
+        "IXI-Play kinematics benchmark, one core",
+        f"  {', '.join(f'{v}=1' for v in THREAD_VARS)}, set in os.environ before importing numpy",
+        f"  machine: processor={machine['processor']!r}, cpu_count={machine['cpu_count']}, "
+        f"numpy {machine['numpy']}, python {machine['python']}",
+        f"  seed {args.seed}; rate = median of {repeats} repeats, spread = their min-max",
+        "",
+        f"{'figure':<34}{'n':>10}{'median':>12}{'spread (min-max)':>24}{'target':>14}  result",
+    ]
+    for fig in (ik, ik_base, fk, fk_base):
+        goal = f">= {fig['target']:,.0f}" if "target" in fig else ""
+        verdict = ("PASS" if fig["pass"] else "FAIL") if "target" in fig else "-"
+        spread = f"{fig['min']:,.0f}-{fig['max']:,.0f}"
+        lines.append(f"{fig['name']:<34}{fig['count']:>10,}{fig['median']:>12,.0f}{spread:>24}"
+                     f"{goal:>14}  {verdict:<6} {fig['unit']}")  # fmt: skip
+    lines += [
+        "",
+        f"IK speed-up (median / median): {report['ik_speedup']:,.1f}x; the loop matches inverse "
+        f"to {ik_base['max_abs_error_rad']:.2e} rad",
+        f"  on {ik_error.size:,} reachable wheels (asserted <= 1e-12)",
+        f"FK speed-up (median / median): {report['fk_speedup']:,.1f}x; the loop matches forward "
+        f"to {fk_gap:.2e}",
+        f"  on {int(both.sum()):,} poses (asserted <= 1e-9); loop took at most {loop_most} steps",
+        f"FK converged: {report['fk_converged_fraction']:.6f} of {args.fk_solves:,} solves; "
+        f"max iterations {result.iterations}",
+        "FK round trip, per-pose max |pose - original| over the 6 components (mm or rad):",
+        f"  p50 {round_trip['p50']:.2e}, p99 {round_trip['p99']:.2e}, max {round_trip['p100']:.2e}"
+        f"; fraction off by > 1e-6: {round_trip['fraction_above_1e-6']:.6f}",
+    ]
+    print("\n".join(lines))
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as handle:
+            json.dump(report, handle, indent=2)
+            handle.write("\n")
+        print(f"JSON written to {args.json}")
+
+
+if __name__ == "__main__":
+    main()

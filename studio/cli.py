@@ -1,0 +1,273 @@
+"""The `ixi-studio` command line: robot info, inverse and forward kinematics, firmware export."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+import click
+import numpy as np
+
+from engine import Geometry, IxiError, forward, ik_approx, inverse, jacobian
+from engine.ik_export import c_header
+
+THESIS_P95_POSITION_MM = 1.0
+"""Thesis 4.4: 95 % of position errors of the polynomial IK are below 1 mm."""
+THESIS_P95_ROTATION_DEG = 1.4
+"""Thesis 4.4: 95 % of rotation errors are below 0.025 rad = 1.4°."""
+
+
+class CliError(Exception):
+    """A problem with the command line's input, reported on one line with exit status 2."""
+
+
+def _geometry(ctx: click.Context) -> Geometry:
+    profile: Path | None = ctx.find_root().params.get("profile")
+    return Geometry.default() if profile is None else Geometry.from_toml(profile)
+
+
+def _numbers(values: tuple[str, ...], what: str) -> list[float]:
+    """Six floats from the command line (negative numbers arrive as unknown options)."""
+    if len(values) != 6:
+        raise CliError(f"expected 6 numbers ({what}), got {len(values)}")
+    out = []
+    for i, text in enumerate(values):
+        try:
+            out.append(float(text))
+        except ValueError:
+            raise CliError(f"argument {i + 1} = {text!r} is not a number ({what})") from None
+    return out
+
+
+def _emit_json(data: dict[str, Any]) -> None:
+    click.echo(json.dumps(data, allow_nan=False))
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.option(
+    "--profile",
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    help="Robot profile TOML (default: the reference IXI-Play, engine/robots/ixi_play.toml).",
+)
+def cli(profile: Path | None) -> None:
+    """IXI Motion Studio: author, check and play motions for the IXI-Play robot."""
+
+
+@cli.command()
+@click.option("--json", "as_json", is_flag=True, help="Machine-readable output.")
+@click.pass_context
+def info(ctx: click.Context, as_json: bool) -> None:
+    """Show the robot profile: geometry, fingerprint, conditioning at home."""
+    g = _geometry(ctx)
+    home_jacobian = jacobian(g, np.zeros((1, 6)))[0]
+    ring_radius_mm = float(np.linalg.norm(g.ring_joints[:, :2], axis=1).mean())
+    scaled = home_jacobian * np.r_[1.0, 1.0, 1.0, 3 * [1.0 / ring_radius_mm]]
+    condition = float(np.linalg.cond(scaled))
+    data = {
+        "name": g.name,
+        "fingerprint": g.fingerprint(),
+        "wheel_radius_mm": g.wheel_radius,
+        "link_lengths_mm": g.link_lengths.round(6).tolist(),
+        "wheel_limits_deg": [math.degrees(v) for v in g.wheel_limits],
+        "ring_joint_radius_mm": round(ring_radius_mm, 3),
+        "home_jacobian_condition": round(condition, 3),
+    }
+    if as_json:
+        _emit_json(data)
+        return
+    click.echo(f"robot profile   {g.name}")
+    click.echo(f"fingerprint     {data['fingerprint']}")
+    click.echo(
+        f"wheel radius    {g.wheel_radius:g} mm, range {g.wheel_limits[0]:.4f} .. "
+        f"{g.wheel_limits[1]:.4f} rad"
+    )
+    click.echo(f"rod lengths     {', '.join(f'{v:.2f}' for v in g.link_lengths)} mm")
+    click.echo(f"ring joints     mean radius {ring_radius_mm:.2f} mm")
+    click.echo(f"cond J(home)    {condition:.2f}  (rotations scaled by the ring joint radius)")
+
+
+class _PoseFirstGroup(click.Group):
+    """`ik POSE...` solves a pose; `ik export ...` and `ik validate` are subcommands."""
+
+    def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
+        if args and args[0] not in self.commands and args[0] not in ("-h", "--help"):
+            args = ["solve", *args]
+        return super().parse_args(ctx, args)
+
+
+@cli.group(cls=_PoseFirstGroup)
+def ik() -> None:
+    """Wheel angles for a pose: `ixi-studio ik X Y Z ROLL PITCH YAW`.
+
+    X, Y, Z in mm and ROLL, PITCH, YAW in rad (or degrees with --deg), of the ring's centre
+    relative to home. Exit status 1 when a wheel cannot reach the pose.
+    """
+
+
+@ik.command("solve", context_settings={"ignore_unknown_options": True})
+@click.argument("pose", nargs=-1, type=click.UNPROCESSED)
+@click.option("--deg", is_flag=True, help="ROLL, PITCH, YAW are in degrees.")
+@click.option(
+    "--json", "as_json", is_flag=True, help='Print {"angles_rad": [...], "reachable": [...]}.'
+)
+@click.pass_context
+def ik_solve(ctx: click.Context, pose: tuple[str, ...], deg: bool, as_json: bool) -> None:
+    """Wheel angles (rad) for one pose X Y Z ROLL PITCH YAW."""
+    rot_unit = "deg" if deg else "rad"
+    values = _numbers(pose, f"x y z mm, roll pitch yaw {rot_unit}")
+    if deg:
+        values[3:] = [math.radians(v) for v in values[3:]]
+    result = inverse(_geometry(ctx), np.array([values]))
+    angles, reachable = result.angles[0], result.reachable[0]
+    if as_json:
+        _emit_json(
+            {
+                "angles_rad": [
+                    float(a) if ok else None for a, ok in zip(angles, reachable, strict=True)
+                ],
+                "reachable": [bool(ok) for ok in reachable],
+            }
+        )
+    else:
+        click.echo("wheel  angle_rad  angle_deg  reachable")
+        for i, (a, ok) in enumerate(zip(angles, reachable, strict=True)):
+            text = f"{a:9.5f}  {math.degrees(a):9.3f}" if ok else f"{'-':>9}  {'-':>9}"
+            click.echo(f"{i:>5}  {text}  {'yes' if ok else 'NO'}")
+    if not reachable.all():
+        ctx.exit(1)
+
+
+@ik.command("export")
+@click.option(
+    "--c",
+    "c_path",
+    required=True,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Write the C header here.",
+)
+@click.option(
+    "--method",
+    type=click.Choice(["two-stage", "direct"]),
+    default="two-stage",
+    show_default=True,
+    help="The thesis's two-stage fit (4.3) or a direct fit.",
+)
+@click.pass_context
+def ik_export(ctx: click.Context, c_path: Path, method: ik_approx.Method) -> None:
+    """Fit the thesis's polynomial IK (eq. 4.6) and write it as a C header for the firmware."""
+    g = _geometry(ctx)
+    approx = ik_approx.fit(g, method)
+    guard = "IXI_" + "".join(ch if ch.isalnum() else "_" for ch in c_path.stem.upper()) + "_H"
+    c_path.write_text(c_header(approx, guard=guard), encoding="utf-8")
+    click.echo(f"wrote {c_path}: {method} fit, 6 × 30 coefficients, profile {g.fingerprint()[:12]}")
+
+
+@ik.command("validate")
+@click.option(
+    "--method",
+    type=click.Choice(["two-stage", "direct", "both"]),
+    default="both",
+    show_default=True,
+)
+@click.option(
+    "--poses",
+    "count",
+    type=click.IntRange(min=10),
+    default=ik_approx.VALIDATION_POSES,
+    show_default=True,
+    help="Random reachable poses in the thesis grid's box.",
+)
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--json", "as_json", is_flag=True)
+@click.pass_context
+def ik_validate(ctx: click.Context, method: str, count: int, seed: int, as_json: bool) -> None:
+    """Validate the polynomial IK as thesis 4.4 did: drive exact FK with its angles."""
+    g = _geometry(ctx)
+    poses = ik_approx.validation_poses(g, count, seed)
+    methods: list[ik_approx.Method] = ["two-stage", "direct"] if method == "both" else [method]  # type: ignore[list-item]
+    report = []
+    for m in methods:
+        v = ik_approx.validate(g, ik_approx.fit(g, m), poses)
+        row: dict[str, Any] = {"method": m, "poses": count, "out_of_range": v.out_of_range}
+        for q in (50, 95, 99):
+            pos, rot = v.percentile(q)
+            row[f"p{q}_position_mm"] = pos if math.isfinite(pos) else None
+            row[f"p{q}_rotation_deg"] = rot if math.isfinite(rot) else None
+        report.append(row)
+    if as_json:
+        _emit_json(
+            {
+                "thesis_p95_position_mm": THESIS_P95_POSITION_MM,
+                "thesis_p95_rotation_deg": THESIS_P95_ROTATION_DEG,
+                "fits": report,
+            }
+        )
+        return
+
+    def fmt(value: float | None, unit: str) -> str:
+        return f"{value:8.3f} {unit}" if value is not None else f"{'inf':>8} {unit}"
+
+    click.echo(f"{count} random poses in the thesis box that the exact IK reaches (seed {seed})")
+    click.echo(
+        f"{'fit':<10} {'p50 position':>14} {'p95 position':>14} {'p50 rotation':>14} "
+        f"{'p95 rotation':>14}  out of range"
+    )
+    for row in report:
+        click.echo(
+            f"{row['method']:<10} {fmt(row['p50_position_mm'], 'mm'):>14} "
+            f"{fmt(row['p95_position_mm'], 'mm'):>14} {fmt(row['p50_rotation_deg'], '°'):>14} "
+            f"{fmt(row['p95_rotation_deg'], '°'):>14}  {row['out_of_range']}"
+        )
+    click.echo(
+        f"{'thesis 4.4':<10} {'':>14} {fmt(THESIS_P95_POSITION_MM, 'mm'):>14} {'':>14} "
+        f"{fmt(THESIS_P95_ROTATION_DEG, '°'):>14}"
+    )
+
+
+@cli.command(context_settings={"ignore_unknown_options": True})
+@click.argument("angles", nargs=-1, type=click.UNPROCESSED)
+@click.option("--deg", is_flag=True, help="Wheel angles in, and rotations out, in degrees.")
+@click.option("--json", "as_json", is_flag=True, help="Machine-readable output.")
+@click.pass_context
+def fk(ctx: click.Context, angles: tuple[str, ...], deg: bool, as_json: bool) -> None:
+    """The pose for six wheel angles A0 .. A5 (rad, or degrees with --deg).
+
+    Exit status 1 when Newton does not converge.
+    """
+    unit = "deg" if deg else "rad"
+    values = _numbers(angles, f"six wheel angles in {unit}")
+    if deg:
+        values = [math.radians(v) for v in values]
+    result = forward(_geometry(ctx), np.array([values]))
+    pose = result.poses[0]
+    rotations = [math.degrees(v) for v in pose[3:]] if deg else [float(v) for v in pose[3:]]
+    names = ("x_mm", "y_mm", "z_mm", f"roll_{unit}", f"pitch_{unit}", f"yaw_{unit}")
+    data: dict[str, Any] = dict(zip(names, [float(v) for v in pose[:3]] + rotations, strict=True))
+    data["converged"] = bool(result.converged[0])
+    data["iterations"] = result.iterations
+    if as_json:
+        _emit_json(data)
+    else:
+        for name in names:
+            click.echo(f"{name:<10} {data[name]:12.6f}")
+        if not result.converged[0]:
+            click.echo(f"did not converge in {result.iterations} Newton steps", err=True)
+    if not result.converged[0]:
+        ctx.exit(1)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Entry point of the `ixi-studio` console script: every error is one line, exit status 2."""
+    try:
+        code = cli.main(args=argv, prog_name="ixi-studio", standalone_mode=False)
+    except (CliError, IxiError, click.UsageError, click.FileError) as exc:
+        message = exc.format_message() if isinstance(exc, click.ClickException) else str(exc)
+        click.echo(f"ixi-studio: error: {message}", err=True)
+        sys.exit(2)
+    except click.Abort:
+        click.echo("ixi-studio: aborted", err=True)
+        sys.exit(130)
+    sys.exit(code if isinstance(code, int) else 0)

@@ -1,0 +1,200 @@
+"""Exact kinematics: closed-form IK, batched Newton FK and the analytic Jacobian."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from engine import Geometry, KinematicsError, angles_for_joints, forward, inverse, jacobian
+from engine.kinematics import FK_TOLERANCE_MM
+from tests.poses import box_poses, reachable_box_poses
+
+ROUND_TRIP_POSES = 100_000
+
+
+@pytest.fixture(scope="module")
+def reachable(geometry: Geometry) -> np.ndarray:
+    return reachable_box_poses(geometry, ROUND_TRIP_POSES, seed=7)
+
+
+def test_ik_solutions_satisfy_the_rod_and_crank_constraints(
+    geometry: Geometry, reachable: np.ndarray
+) -> None:
+    ik = inverse(geometry, reachable)
+    assert ik.reachable.all()
+    T = geometry.ring_points(reachable)
+    P = geometry.crank_points(ik.angles)
+    np.testing.assert_allclose(
+        np.linalg.norm(T - P, axis=2),
+        np.broadcast_to(geometry.link_lengths, (len(T), 6)),
+        atol=1e-9,
+        rtol=0,
+    )
+    np.testing.assert_allclose(
+        np.linalg.norm(P - geometry.wheel_centers, axis=2),
+        np.full((len(P), 6), geometry.wheel_radius),
+        atol=1e-9,
+        rtol=0,
+    )
+    low, high = geometry.wheel_limits
+    assert np.all((ik.angles >= low) & (ik.angles <= high))
+
+
+def test_ik_keeps_the_assembly_mode_of_home(geometry: Geometry, reachable: np.ndarray) -> None:
+    # a cos θ + b sin θ = k has two roots. IK returns the one on home's branch, where the ring
+    # joint lies on the same side of the crank as at home: (P − B) × (T − B) · axis > 0. Leaving
+    # that branch means passing the rod through the crank's line, a singular pose.
+    ik = inverse(geometry, reachable)
+    crank = geometry.crank_points(ik.angles) - geometry.wheel_centers
+    joint = geometry.ring_points(reachable) - geometry.wheel_centers
+    side = np.sum(np.cross(crank, joint) * geometry.wheel_axes, axis=2)
+    assert np.all(side > 0)
+    home_side = np.sum(
+        np.cross(
+            geometry.wheel_radius * geometry.crank_dirs,
+            geometry.ring_joints - geometry.wheel_centers,
+        )
+        * geometry.wheel_axes,
+        axis=1,
+    )
+    assert np.all(home_side > 0)
+
+
+def test_ik_fk_round_trip(geometry: Geometry, reachable: np.ndarray) -> None:
+    """100,000 random reachable poses in the thesis box: FK from home returns each to 1e-9.
+
+    FK of a parallel robot has several solutions. Newton from home finds the one in home's
+    working mode: it cannot return a pose past a parallel singularity (det J changes sign),
+    and near one (|det J| below 5 % of home's) the modes crowd together. Those poses, a few
+    per thousand at the box's extremes, far outside the supports' workspace, are checked
+    from a warm start instead, and every answer must solve the constraints.
+    """
+    ik = inverse(geometry, reachable)
+    fk = forward(geometry, ik.angles)
+    assert fk.converged.all()
+    again = inverse(geometry, fk.poses)
+    assert again.reachable.all()
+    np.testing.assert_allclose(again.angles, ik.angles, atol=1e-9, rtol=0)
+
+    home_det = np.linalg.det(jacobian(geometry, np.zeros((1, 6)))[0])
+    det_ratio = np.linalg.det(jacobian(geometry, reachable)) / home_det
+    clear = det_ratio > 0.05
+    assert clear.mean() > 0.995
+    error = np.abs(fk.poses - reachable).max(axis=1)
+    assert error[clear].max() <= 1e-9
+
+    near = ~clear
+    nudge = np.random.default_rng(0).uniform(-1e-3, 1e-3, (int(near.sum()), 6)) * [1, 1, 1, 0, 0, 0]
+    warm = forward(geometry, ik.angles[near], initial=reachable[near] + nudge)
+    assert warm.converged.all()
+    assert np.abs(warm.poses - reachable[near]).max() <= 1e-9
+
+
+def test_fk_warm_start_takes_few_steps(geometry: Geometry) -> None:
+    poses = reachable_box_poses(geometry, 2000, seed=11)
+    angles = inverse(geometry, poses).angles
+    fk = forward(geometry, angles, initial=poses + 0.01)
+    assert fk.converged.all()
+    assert fk.iterations <= 4
+    # Converged means every rod length matches to the documented tolerance.
+    rods = geometry.ring_points(fk.poses) - geometry.crank_points(angles)
+    assert np.abs(np.linalg.norm(rods, axis=2) - geometry.link_lengths).max() < FK_TOLERANCE_MM
+
+
+def test_fk_reports_non_convergence(geometry: Geometry) -> None:
+    angles = np.array([[1.5, -1.5, 1.5, -1.5, 1.5, -1.5]])
+    fk = forward(geometry, angles)
+    if fk.converged[0]:  # then it is a real pose: check it
+        np.testing.assert_allclose(inverse(geometry, fk.poses).angles, angles, atol=1e-9)
+    else:
+        assert fk.iterations == 30
+
+
+def test_unreachable_wheels_get_nan_never_a_clipped_angle(geometry: Geometry) -> None:
+    poses = np.array(
+        [
+            [0.0, 0.0, 15.0, 0.0, 0.0, 0.0],  # above every crank's reach
+            [0.0, 0.0, -15.0, 0.0, 0.0, 0.0],
+            [8.0, 8.0, 8.0, 0.0, 0.0, 0.0],  # some wheels reach, some do not
+            [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        ]
+    )
+    ik = inverse(geometry, poses)
+    assert not ik.reachable[:2].any()
+    assert np.isnan(ik.angles[:2]).all()
+    assert 0 < ik.reachable[2].sum() < 6
+    np.testing.assert_array_equal(np.isnan(ik.angles[2]), ~ik.reachable[2])
+    assert ik.reachable[3].all()
+
+
+def test_ik_of_many_poses_matches_one_at_a_time(geometry: Geometry) -> None:
+    poses = box_poses(20_000, seed=3)  # more than one internal chunk
+    batch = inverse(geometry, poses)
+    for i in range(0, 20_000, 997):
+        single = inverse(geometry, poses[i : i + 1])
+        np.testing.assert_array_equal(single.reachable[0], batch.reachable[i])
+        np.testing.assert_array_equal(single.angles[0], batch.angles[i])
+
+
+def test_angles_for_joints_is_the_per_wheel_inverse(geometry: Geometry) -> None:
+    poses = box_poses(5000, seed=4)
+    by_pose = inverse(geometry, poses)
+    by_joint = angles_for_joints(geometry, geometry.ring_points(poses))
+    np.testing.assert_array_equal(by_joint.reachable, by_pose.reachable)
+    np.testing.assert_allclose(by_joint.angles, by_pose.angles, atol=1e-13, equal_nan=True)
+
+
+def test_jacobian_matches_finite_differences(geometry: Geometry) -> None:
+    poses = reachable_box_poses(geometry, 300, seed=5)
+    poses = poses[np.abs(inverse(geometry, poses).angles).max(axis=1) < 1.3]
+    J = jacobian(geometry, poses)
+    h = 1e-6
+    for j in range(6):
+        step = np.zeros(6)
+        step[j] = h
+        fd = (inverse(geometry, poses + step).angles - inverse(geometry, poses - step).angles) / (
+            2 * h
+        )
+        np.testing.assert_allclose(J[:, :, j], fd, rtol=1e-5, atol=1e-7)
+
+
+def test_jacobian_is_nan_where_unreachable(geometry: Geometry) -> None:
+    J = jacobian(geometry, np.array([[0.0, 0.0, 15.0, 0.0, 0.0, 0.0]]))
+    assert np.isnan(J).all()
+
+
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        (lambda g: inverse(g, np.zeros((3, 5))), "poses must have shape (N, 6), got (3, 5)"),
+        (lambda g: inverse(g, np.zeros(6)), "poses must have shape (N, 6), got (6,)"),
+        (
+            lambda g: inverse(g, np.array([[0, 0, 0, 0, 0, 0], [0, 0, np.nan, 0, 0, 0]])),
+            "poses[1, 2] = nan: every value must be finite",
+        ),
+        (
+            lambda g: jacobian(g, np.array([[0, 0, 0, np.inf, 0, 0]])),
+            "poses[0, 3] = inf: every value must be finite",
+        ),
+        (
+            lambda g: forward(g, np.array([[0, 0, 0, 1.6, 0, 0]])),
+            "angles[0, 3] = 1.6 rad is outside the wheel range [-1.5708, 1.5708] rad",
+        ),
+        (
+            lambda g: forward(g, np.array([[0, 0, 0, 0, 0, -np.inf]])),
+            "angles[0, 5] = -inf: every value must be finite",
+        ),
+        (
+            lambda g: forward(g, np.zeros((2, 6)), initial=np.zeros((3, 6))),
+            "initial must have one pose per row of angles (2), got 3",
+        ),
+        (
+            lambda g: angles_for_joints(g, np.zeros((2, 6))),
+            "joints_base must have shape (N, 6, 3), got (2, 6)",
+        ),
+    ],
+)
+def test_bad_input_is_named_exactly(geometry: Geometry, call: object, message: str) -> None:
+    with pytest.raises(KinematicsError) as info:
+        call(geometry)  # type: ignore[operator]
+    assert str(info.value) == message
