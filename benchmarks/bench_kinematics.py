@@ -32,9 +32,9 @@ from engine.kinematics import (
     FK_MAX_STEP_MM,
     FK_MAX_STEP_RAD,
     FK_TOLERANCE_MM,
+    _start_from_home,
     forward,
     inverse,
-    jacobian,
 )
 
 FloatArray = npt.NDArray[np.float64]
@@ -117,13 +117,14 @@ def fk_loop(geometry: Geometry, angles: FloatArray) -> tuple[FloatArray, int]:
     B, C, U = geometry.wheel_centers, geometry.crank_dirs, geometry.crank_ups
     # The test of `forward`: |residual| = ||n|² − L²|/2 ≈ L·||n| − L| below L_min·FK_TOLERANCE_MM.
     tolerance = FK_TOLERANCE_MM * float(geometry.link_lengths.min())
-    # The start of `forward`: home moved by the first-order step θ = J(home)·pose.
-    first_order = np.linalg.inv(jacobian(geometry, np.zeros((1, 6)))[0]).T
+    # The start of `forward` (home moved by the second-order Taylor inverse), computed for all
+    # poses at once: it costs a few ms, and a per-pose caller would precompute it the same way.
+    starts = _start_from_home(geometry, angles)
     out = np.full_like(angles, np.nan)
     most = 0
     for i, theta in enumerate(angles):
         P = B + r * (np.cos(theta)[:, None] * C + np.sin(theta)[:, None] * U)
-        p = theta @ first_order
+        p = starts[i].copy()
         for steps in range(FK_MAX_ITERATIONS + 1):
             q = J @ np.array(rpy_matrix(p[3], p[4], p[5])).T
             n = q + (p[:3] - P)

@@ -49,7 +49,7 @@ class FKResult:
     poses: FloatArray
     """(N, 6) poses [x, y, z mm, roll, pitch, yaw rad]; the last iterate where not converged."""
     converged: BoolArray
-    """(N,) True where every rod length matches to `FK_TOLERANCE_MM`."""
+    """(N,) True where every rod length matches to `FK_TOLERANCE_MM`, cranks on home's branch."""
     iterations: int
     """Newton steps taken by the slowest pose of the batch."""
 
@@ -190,16 +190,15 @@ def forward(geometry: Geometry, angles: FloatArray, initial: FloatArray | None =
     (n_i = T_i − P_i the rod, q_i = R·J_i); each step solves the N 6×6 systems at once. A step is
     shortened to at most `FK_MAX_STEP_MM` and `FK_MAX_STEP_RAD` so that a far start cannot jump
     to another assembly mode. Starts from ``initial`` (N, 6), or home. A pose converges when every
-    rod length matches to `FK_TOLERANCE_MM`; after `FK_MAX_ITERATIONS` steps the others are
-    returned with ``converged`` False. Angles must lie in the wheel range.
+    rod length matches to `FK_TOLERANCE_MM` with every crank on the branch `inverse` uses; after
+    `FK_MAX_ITERATIONS` steps the others are returned with ``converged`` False. Angles must lie
+    in the wheel range.
     """
     low, high = geometry.wheel_limits
     angles = _check_rows("angles", angles, low, high)
     n = angles.shape[0]
     if initial is None:
-        # Home, moved by the first-order step θ = J(home)·pose: one 6×6 product that saves
-        # Newton about one and a half of its five or six steps.
-        poses = angles @ np.linalg.inv(jacobian(geometry, np.zeros((1, 6)))[0]).T
+        poses = _start_from_home(geometry, angles)
     else:
         poses = _check_rows("initial", initial).copy()
         if poses.shape[0] != n:
@@ -230,7 +229,14 @@ def forward(geometry: Geometry, angles: FloatArray, initial: FloatArray | None =
         residual = 0.5 * (nx * nx + ny * ny + nz * nz - L2)
         # |n| − L = 2·residual / (|n| + L) ≈ residual / L near the solution.
         done = np.abs(residual).max(axis=1) < FK_TOLERANCE_MM * geometry.link_lengths.min()
-        converged[active[done]] = True
+        if done.any():
+            # The rods can also close with a crank on its other branch (the joint beyond the
+            # crank's line): a solution, but not of these angles as `inverse` reads them.
+            converged[active[done]] = _on_home_branch(
+                geometry,
+                (Px[done], Py[done], Pz[done]),
+                (nx[done], ny[done], nz[done]),
+            )
         if done.all() or iterations == FK_MAX_ITERATIONS:
             break
         if done.any():
@@ -245,11 +251,13 @@ def forward(geometry: Geometry, angles: FloatArray, initial: FloatArray | None =
         mx = qy * ez - qz * ey
         my = qz * ex - qx * ez
         mz = qx * ey - qy * ex
-        gradient = np.stack(
+        # Stacked along axis 1 (contiguous writes, 3× faster than along the last axis), so this
+        # is the gradient's transpose; the solver takes the transposed view without a copy.
+        gradient_T = np.stack(
             (nx, ny, nz, mx * (cp * cy) + my * (cp * sy) - mz * sp, my * cy - mx * sy, mz),
-            axis=-1,
+            axis=1,
         )
-        step = _solve_batched(gradient, residual)
+        step = _solve_batched(gradient_T.transpose(0, 2, 1), residual)
         scale = np.minimum(
             FK_MAX_STEP_MM / np.maximum(np.abs(step[:, :3]).max(axis=1), 1e-300),
             FK_MAX_STEP_RAD / np.maximum(np.abs(step[:, 3:]).max(axis=1), 1e-300),
@@ -258,6 +266,48 @@ def forward(geometry: Geometry, angles: FloatArray, initial: FloatArray | None =
         poses[active] = p - step
         iterations += 1
     return FKResult(poses=poses, converged=converged, iterations=iterations)
+
+
+def _on_home_branch(
+    geometry: Geometry,
+    crank: tuple[FloatArray, FloatArray, FloatArray],
+    rod: tuple[FloatArray, FloatArray, FloatArray],
+) -> BoolArray:
+    """(N,) True where every ring joint lies on home's side of its crank, given the crank points
+    P and rods n = T − P per component (N, 6): (P − B) × (T − B) · a = (P − B) × n · a > 0, a the
+    wheel axis. At home it is r·(rod · u) > 0: every rod rises from its crank.
+    """
+    B, a = geometry.wheel_centers, geometry.wheel_axes
+    ax, ay, az = crank[0] - B[:, 0], crank[1] - B[:, 1], crank[2] - B[:, 2]
+    nx, ny, nz = rod
+    side = (
+        (ay * nz - az * ny) * a[:, 0]
+        + (az * nx - ax * nz) * a[:, 1]
+        + (ax * ny - ay * nx) * a[:, 2]
+    )
+    on_branch: BoolArray = np.all(side > 0, axis=1)
+    return on_branch
+
+
+def _start_from_home(geometry: Geometry, angles: FloatArray) -> FloatArray:
+    """Home, moved by the second-order Taylor inverse of the IK there: a start that saves Newton
+    about two of its six steps from home itself.
+
+    With θ ≈ J·p + ½·H(p, p) about home, p ≈ J⁻¹(θ − ½·H(p₀, p₀)) with p₀ = J⁻¹θ. H comes from
+    central differences of the analytic Jacobian: 12 one-pose evaluations, a start needs no more.
+    """
+    home = np.zeros((1, 6))
+    J_inv = np.linalg.inv(jacobian(geometry, home)[0])
+    h = 1e-5
+    H = np.empty((N_WHEELS, 6, 6))  # H[i, k, j] = ∂²θ_i / ∂p_k ∂p_j
+    for j in range(6):
+        step = np.zeros((1, 6))
+        step[0, j] = h
+        H[:, :, j] = (jacobian(geometry, step)[0] - jacobian(geometry, -step)[0]) / (2 * h)
+    first = angles @ J_inv.T
+    outer = (first[:, :, None] * first[:, None, :]).reshape(-1, 36)
+    second: FloatArray = (angles - 0.5 * outer @ H.reshape(N_WHEELS, 36).T) @ J_inv.T
+    return second
 
 
 def _solve_batched(A: FloatArray, b: FloatArray) -> FloatArray:

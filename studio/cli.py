@@ -151,9 +151,10 @@ def ik_solve(ctx: click.Context, pose: tuple[str, ...], deg: bool, as_json: bool
 @click.option(
     "--method",
     type=click.Choice(["two-stage", "direct"]),
-    default="two-stage",
+    default="direct",
     show_default=True,
-    help="The thesis's two-stage fit (4.3) or a direct fit.",
+    help="A direct least-squares fit (the more accurate, docs/kinematics.md) or the thesis's "
+    "two-stage fit (4.3).",
 )
 @click.pass_context
 def ik_export(ctx: click.Context, c_path: Path, method: ik_approx.Method) -> None:
@@ -252,7 +253,8 @@ def fk(ctx: click.Context, angles: tuple[str, ...], deg: bool, as_json: bool) ->
         _emit_json(data)
     else:
         for name in names:
-            click.echo(f"{name:<10} {data[name]:12.6f}")
+            # round(…) + 0.0 prints a tiny negative as 0.000000, not -0.000000.
+            click.echo(f"{name:<10} {round(data[name], 6) + 0.0:12.6f}")
         if not result.converged[0]:
             click.echo(f"did not converge in {result.iterations} Newton steps", err=True)
     if not result.converged[0]:

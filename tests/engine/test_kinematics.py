@@ -101,13 +101,15 @@ def test_fk_warm_start_takes_few_steps(geometry: Geometry) -> None:
     assert np.abs(np.linalg.norm(rods, axis=2) - geometry.link_lengths).max() < FK_TOLERANCE_MM
 
 
-def test_fk_reports_non_convergence(geometry: Geometry) -> None:
+def test_fk_refuses_a_solution_on_the_other_crank_branch(geometry: Geometry) -> None:
+    # For these extreme angles the rods close only with cranks on their other branch: such a
+    # pose is no answer for the angles as `inverse` reads them, and FK says it did not converge.
     angles = np.array([[1.5, -1.5, 1.5, -1.5, 1.5, -1.5]])
     fk = forward(geometry, angles)
-    if fk.converged[0]:  # then it is a real pose: check it
-        np.testing.assert_allclose(inverse(geometry, fk.poses).angles, angles, atol=1e-9)
-    else:
-        assert fk.iterations == 30
+    rods = geometry.ring_points(fk.poses) - geometry.crank_points(angles)
+    assert np.abs(np.linalg.norm(rods, axis=2) - geometry.link_lengths).max() < FK_TOLERANCE_MM
+    assert not fk.converged[0]
+    assert not inverse(geometry, fk.poses).reachable.all()
 
 
 def test_unreachable_wheels_get_nan_never_a_clipped_angle(geometry: Geometry) -> None:
