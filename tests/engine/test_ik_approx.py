@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import shutil
 import subprocess
 from pathlib import Path
 
@@ -136,13 +135,13 @@ int main(void)
 """
 
 
-@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler on this machine")
 def test_c_header_compiles_and_agrees_with_python(
     tmp_path: Path, geometry: Geometry, fits: dict[str, ik_approx.IKApprox]
 ) -> None:
     approx = fits["two-stage"]
     (tmp_path / "ixi_ik.h").write_text(c_header(approx), encoding="utf-8")
     (tmp_path / "main.c").write_text(_C_MAIN, encoding="utf-8")
+    # The machine's C compiler is part of the test: the firmware header must build (-Werror).
     exe = tmp_path / "ik"
     subprocess.run(
         [
