@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "IXI Motion Studio needs Python >= 3.11; set PYTHON=python3.11 (or newer)")'
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet -e '.[test,distributed,docs]'
 	touch $(STAMP)
 
 ## studio: set up and start what the studio has so far (the robot profile and the CLI).
@@ -42,9 +42,8 @@ pytest: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_kinematics.py
 
-## figures: redraw the figures of docs/ (needs the docs extra: matplotlib).
+## figures: redraw the figures of docs/.
 figures: $(STAMP)
-	$(BIN)/python -m pip install --quiet -e '.[test,docs]'
 	$(BIN)/python scripts/draw_conventions.py
 
 clean:

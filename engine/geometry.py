@@ -16,7 +16,9 @@ import numpy as np
 import numpy.typing as npt
 
 from engine.errors import GeometryError
+from engine.profile import Profile
 from engine.rotations import place
+from engine.supports import Supports
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -58,6 +60,8 @@ class Geometry:
     """(6,) rod lengths L_i, mm: |T_i − P_i(θ_i)| = L_i for every reachable pose."""
     wheel_limits: tuple[float, float]
     """Feasible wheel angle range (low, high), rad (thesis 5.1: [−π/2, π/2])."""
+    supports: Supports
+    """The end stops, tubes and coverings that bound the workspace, and the rod joints' limits."""
 
     @classmethod
     def default(cls) -> Geometry:
@@ -77,7 +81,7 @@ class Geometry:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Geometry:
         """Build the geometry from a parsed profile (the TOML's tables as nested dicts)."""
-        profile = _Profile(data)
+        profile = Profile(data)
         if (fmt := data.get("format")) != PROFILE_FORMAT:
             raise GeometryError(f"format must be {PROFILE_FORMAT!r}, got {fmt!r}")
         r = profile.positive("wheels.radius_mm")
@@ -91,12 +95,7 @@ class Geometry:
         offset = profile.number("rods.tangential_offset_mm")
         joint_z = profile.number("rods.joint_height_mm")
         even_crank = profile.choice("wheels.even_crank", ("clockwise", "counter-clockwise"))
-        low_deg, high_deg = profile.floats("limits.wheel_angle_deg", 2)
-        if not -180.0 <= low_deg < high_deg <= 180.0:
-            raise GeometryError(
-                f"limits.wheel_angle_deg = [{low_deg}, {high_deg}] must be increasing "
-                "within [-180, 180]"
-            )
+        wheel_limits = profile.range_deg("limits.wheel_angle_deg")
 
         centers, axes, dirs, ups, joints = [], [], [], [], []
         up = np.array([0.0, 0.0, 1.0])
@@ -126,7 +125,8 @@ class Geometry:
             crank_ups=_frozen(ups, (N_WHEELS, 3)),
             ring_joints=_frozen(joints_a, (N_WHEELS, 3)),
             link_lengths=_frozen(lengths, (N_WHEELS,)),
-            wheel_limits=(math.radians(low_deg), math.radians(high_deg)),
+            wheel_limits=wheel_limits,
+            supports=Supports.from_profile(profile),
         )
 
     def crank_points(self, angles: FloatArray) -> FloatArray:
@@ -149,64 +149,18 @@ class Geometry:
 
         Floats are rounded to 1e-9 so that a profile re-read from its TOML hashes the same.
         """
-        canon: dict[str, Any] = {}
-        for field in dataclasses.fields(self):
-            if field.name == "name":
-                continue
-            value = getattr(self, field.name)
-            # + 0.0 turns -0.0 into 0.0, which json would otherwise print differently.
-            canon[field.name] = (np.round(np.asarray(value, dtype=np.float64), 9) + 0.0).tolist()
+        canon = _canonical(self)
         blob = json.dumps(canon, sort_keys=True, separators=(",", ":")).encode()
         return hashlib.sha256(blob).hexdigest()
 
 
-class _Profile:
-    """Typed access to a parsed profile, with errors that name the dotted field."""
-
-    def __init__(self, data: dict[str, Any]) -> None:
-        self._data = data
-
-    def _get(self, dotted: str) -> Any:
-        node: Any = self._data
-        for part in dotted.split("."):
-            if not isinstance(node, dict) or part not in node:
-                raise GeometryError(f"{dotted} is missing from the robot profile")
-            node = node[part]
-        return node
-
-    def number(self, dotted: str) -> float:
-        value = self._get(dotted)
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, int | float)
-            or not math.isfinite(value)
-        ):
-            raise GeometryError(f"{dotted} = {value!r} must be a finite number")
-        return float(value)
-
-    def positive(self, dotted: str) -> float:
-        value = self.number(dotted)
-        if value <= 0:
-            raise GeometryError(f"{dotted} = {value} must be > 0")
-        return value
-
-    def choice(self, dotted: str, options: tuple[str, ...]) -> str:
-        value = self._get(dotted)
-        if value not in options:
-            raise GeometryError(f"{dotted} = {value!r} must be one of {', '.join(options)}")
-        return str(value)
-
-    def floats(self, dotted: str, count: int) -> list[float]:
-        value = self._get(dotted)
-        if not isinstance(value, list) or len(value) != count:
-            raise GeometryError(f"{dotted} = {value!r} must be a list of {count} numbers")
-        out = []
-        for i, item in enumerate(value):
-            if (
-                isinstance(item, bool)
-                or not isinstance(item, int | float)
-                or not math.isfinite(item)
-            ):
-                raise GeometryError(f"{dotted}[{i}] = {item!r} must be a finite number")
-            out.append(float(item))
-        return out
+def _canonical(value: Any) -> Any:
+    """Every number of a (nested) dataclass as rounded lists, by field name; names are skipped."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {
+            f.name: _canonical(getattr(value, f.name))
+            for f in dataclasses.fields(value)
+            if f.name != "name"
+        }
+    # + 0.0 turns -0.0 into 0.0, which json would otherwise print differently.
+    return (np.round(np.asarray(value, dtype=np.float64), 9) + 0.0).tolist()

@@ -14,7 +14,7 @@ import numpy.typing as npt
 
 from engine.errors import KinematicsError
 from engine.geometry import N_WHEELS, Geometry
-from engine.rotations import angular_velocity_map, place, rotation_matrices
+from engine.rotations import angular_velocity_map, place, rotation_entries, rotation_matrices
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -216,13 +216,12 @@ def forward(geometry: Geometry, angles: FloatArray, initial: FloatArray | None =
     iterations = 0
     while active.size:
         p = poses[active]
-        cr, sr = np.cos(p[:, 3:4]), np.sin(p[:, 3:4])
-        cp, sp = np.cos(p[:, 4:5]), np.sin(p[:, 4:5])
-        cy, sy = np.cos(p[:, 5:6]), np.sin(p[:, 5:6])
         # q = R·J (thesis eq. 4.8), R = Rz(yaw) Ry(pitch) Rx(roll).
-        qx = (cp * cy) * Jx + (sr * sp * cy - cr * sy) * Jy + (cr * sp * cy + sr * sy) * Jz
-        qy = (cp * sy) * Jx + (sr * sp * sy + cr * cy) * Jy + (cr * sp * sy - sr * cy) * Jz
-        qz = -sp * Jx + (sr * cp) * Jy + (cr * cp) * Jz
+        R00, R01, R02, R10, R11, R12, R20, R21, R22 = rotation_entries(p[:, 3:])
+        qx = R00 * Jx + R01 * Jy + R02 * Jz
+        qy = R10 * Jx + R11 * Jy + R12 * Jz
+        qz = R20 * Jx + R21 * Jy + R22 * Jz
+        cp_cy, cp_sy, sp, cy, sy = R00, R10, -R20, np.cos(p[:, 5:6]), np.sin(p[:, 5:6])
         # The rod is n = q + e with e = p − P, the crank point seen from the ring's centre.
         ex, ey, ez = p[:, 0:1] - Px, p[:, 1:2] - Py, p[:, 2:3] - Pz
         nx, ny, nz = qx + ex, qy + ey, qz + ez
@@ -246,7 +245,7 @@ def forward(geometry: Geometry, angles: FloatArray, initial: FloatArray | None =
             qx, qy, qz, ex, ey, ez, nx, ny, nz = (
                 a[keep] for a in (qx, qy, qz, ex, ey, ez, nx, ny, nz)
             )
-            cp, sp, cy, sy = cp[keep], sp[keep], cy[keep], sy[keep]
+            cp_cy, cp_sy, sp, cy, sy = cp_cy[keep], cp_sy[keep], sp[keep], cy[keep], sy[keep]
         # m = q × n = q × e, since q × q = 0; then m·E maps it onto d(roll, pitch, yaw).
         mx = qy * ez - qz * ey
         my = qz * ex - qx * ez
@@ -254,7 +253,7 @@ def forward(geometry: Geometry, angles: FloatArray, initial: FloatArray | None =
         # Stacked along axis 1 (contiguous writes, 3× faster than along the last axis), so this
         # is the gradient's transpose; the solver takes the transposed view without a copy.
         gradient_T = np.stack(
-            (nx, ny, nz, mx * (cp * cy) + my * (cp * sy) - mz * sp, my * cy - mx * sy, mz),
+            (nx, ny, nz, mx * cp_cy + my * cp_sy - mz * sp, my * cy - mx * sy, mz),
             axis=1,
         )
         step = _solve_batched(gradient_T.transpose(0, 2, 1), residual)

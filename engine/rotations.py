@@ -31,6 +31,24 @@ def rotation_matrices(rpy_rad: FloatArray) -> FloatArray:
     return R
 
 
+def rotation_entries(rpy_rad: FloatArray) -> tuple[FloatArray, ...]:
+    """The nine entries R00, R01, R02, R10, …, R22 of `rotation_matrices`, each (N, 1).
+
+    Columns broadcast against per-wheel constants of shape (6,), so that hot loops work on
+    (N, 6) arrays per component, which numpy runs faster than (N, 6, 3) stacks.
+    """
+    roll, pitch, yaw = rpy_rad[:, 0:1], rpy_rad[:, 1:2], rpy_rad[:, 2:3]
+    cr, sr = np.cos(roll), np.sin(roll)
+    cp, sp = np.cos(pitch), np.sin(pitch)
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    spcy, spsy = sp * cy, sp * sy
+    return (
+        cp * cy, sr * spcy - cr * sy, cr * spcy + sr * sy,
+        cp * sy, sr * spsy + cr * cy, cr * spsy - sr * cy,
+        -sp, sr * cp, cr * cp,
+    )  # fmt: skip
+
+
 def angular_velocity_map(rpy_rad: FloatArray) -> FloatArray:
     """E (N, 3, 3) with ω_base = E · d(roll, pitch, yaw)/dt for R = Rz(yaw) Ry(pitch) Rx(roll).
 

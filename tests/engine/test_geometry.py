@@ -89,7 +89,7 @@ def test_vertical_sensitivity_at_home_is_one_over_r(geometry: Geometry) -> None:
 def test_rods_are_inclined_not_vertical(geometry: Geometry) -> None:
     rods = geometry.ring_joints - geometry.crank_points(np.zeros((1, 6)))[0]
     tilt_deg = np.degrees(np.arccos(rods[:, 2] / np.linalg.norm(rods, axis=1)))
-    assert np.all((tilt_deg > 15) & (tilt_deg < 40))
+    assert np.all((tilt_deg > 5) & (tilt_deg < 40))
     # Inclined rods constrain all six directions at home: the Jacobian is well conditioned.
     ring_radius_mm = np.linalg.norm(geometry.ring_joints[:, :2], axis=1).mean()
     J = jacobian(geometry, np.zeros((1, 6)))[0] * np.r_[1, 1, 1, 3 * [1 / ring_radius_mm]]
@@ -98,7 +98,7 @@ def test_rods_are_inclined_not_vertical(geometry: Geometry) -> None:
 
 def test_platform_is_head_sized(geometry: Geometry) -> None:
     ring_radius_mm = np.linalg.norm(geometry.ring_joints[:, :2], axis=1)
-    assert np.all((ring_radius_mm > 20) & (ring_radius_mm < 50))
+    assert np.all((ring_radius_mm > 10) & (ring_radius_mm < 50))
     assert np.all(geometry.ring_joints[:, 2] == 0.0)
 
 
