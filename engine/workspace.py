@@ -26,6 +26,8 @@ UInt8Array = npt.NDArray[np.uint8]
 class Test(enum.IntFlag):
     """The bits of `Check.failed`, one per test of thesis 5.1."""
 
+    __test__ = False  # not a pytest test class, whatever its name
+
     SUPPORT = 1
     """A hole edge of the ring meets the bottom support or the top stop."""
     TUBES = 2

@@ -1,0 +1,261 @@
+"""The five tests of thesis 5.1: the thesis's facts, and margins whose zero is the real contact."""
+
+from __future__ import annotations
+
+import math
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+import pytest
+
+from engine import Geometry, KinematicsError, inverse
+from engine.rotations import rotation_matrices
+from engine.workspace import MARGIN_COLUMNS, SUPPORT_TESTS, Test, check, joint_frames
+from engine.workspace_table import THESIS_GRID, WorkspaceTable
+from tests.poses import box_poses
+
+TAU = np.linspace(0.0, 2.0 * np.pi, 20001)
+"""Dense parameter of circles for brute-force references."""
+
+
+def _pose(**axes: float) -> np.ndarray:
+    index = {"x": 0, "y": 1, "z": 2, "roll": 3, "pitch": 4, "yaw": 5}
+    pose = np.zeros((1, 6))
+    for name, value in axes.items():
+        pose[0, index[name]] = value
+    return pose
+
+
+def _first_infeasible(geometry: Geometry, direction: np.ndarray, far: float) -> tuple[float, int]:
+    """Bisect the distance t along ``direction`` from home where the pose stops being feasible;
+    returns (t, the bits failing just beyond)."""
+    lo, hi = 0.0, far
+    assert check(geometry, direction[None] * lo).feasible[0]
+    assert not check(geometry, direction[None] * hi).feasible[0]
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        if check(geometry, direction[None] * mid).feasible[0]:
+            lo = mid
+        else:
+            hi = mid
+    return lo, int(check(geometry, direction[None] * hi).failed[0])
+
+
+def test_home_is_feasible_with_room_in_every_test(geometry: Geometry) -> None:
+    home = check(geometry, np.zeros((1, 6)))
+    assert home.feasible[0] and home.failed[0] == 0
+    assert np.all(home.margins[0] > 0.2)
+    assert home.margin[0] == pytest.approx(home.margins[0, 2], rel=1e-12)  # the covering binds
+
+
+@pytest.mark.parametrize("axis", ["x", "y"])
+def test_ring_travels_8_mm_each_way_in_x_and_y_stopped_by_the_tubes(
+    geometry: Geometry, axis: str
+) -> None:
+    # Thesis 5.2: 16 mm of travel in x and in y with no rotation.
+    for sign in (1.0, -1.0):
+        direction = _pose(**{axis: sign})[0]
+        travel, failed = _first_infeasible(geometry, direction, 12.0)
+        assert travel == pytest.approx(8.0, abs=1e-9)
+        assert failed == Test.TUBES
+        # The mechanism could go further: the supports, not the mechanism, stop it.
+        assert inverse(geometry, direction[None] * (travel + 0.5)).reachable.all()
+
+
+def test_ring_travels_18_to_24_mm_in_z_stopped_by_bottom_support_and_top_stop(
+    geometry: Geometry,
+) -> None:
+    down, failed_down = _first_infeasible(geometry, _pose(z=-1.0)[0], 12.0)
+    up, failed_up = _first_infeasible(geometry, _pose(z=1.0)[0], 12.0)
+    assert failed_down == Test.SUPPORT and failed_up == Test.SUPPORT
+    assert 18.0 <= down + up <= 24.0
+    # Both stops lie inside the mechanism's reach (the thesis's 24 mm it cannot give).
+    assert inverse(geometry, _pose(z=-(down + 0.2))).reachable.all()
+    assert inverse(geometry, _pose(z=up + 0.2)).reachable.all()
+
+
+@pytest.mark.parametrize("axis", ["roll", "pitch", "yaw"])
+def test_no_rotation_about_a_single_axis_reaches_45_degrees(geometry: Geometry, axis: str) -> None:
+    for sign in (1.0, -1.0):
+        limit, failed = _first_infeasible(geometry, _pose(**{axis: sign})[0], math.pi / 4)
+        assert 10.0 < math.degrees(limit) < 45.0
+        assert failed != 0
+
+
+@pytest.fixture(scope="module")
+def thesis_table(geometry: Geometry) -> WorkspaceTable:
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        return WorkspaceTable.build(geometry, THESIS_GRID, executor=pool)
+
+
+def test_thesis_grid_holds_about_185000_feasible_poses(thesis_table: WorkspaceTable) -> None:
+    # Thesis 4.4 and 5.2: "almost 185,000" of the 11,390,625 grid poses are feasible.
+    assert THESIS_GRID.size == 11_390_625
+    assert 150_000 <= thesis_table.feasible_count <= 220_000
+
+
+def test_supports_reject_almost_every_infeasible_pose(thesis_table: WorkspaceTable) -> None:
+    # Thesis 5.2: the support structure is responsible for almost all infeasible poses.
+    infeasible = THESIS_GRID.size - thesis_table.feasible_count
+    assert thesis_table.infeasible_without_support_failure() <= 0.02 * infeasible
+
+
+def test_failed_bits_follow_the_margins(geometry: Geometry) -> None:
+    result = check(geometry, box_poses(50_000, seed=2))
+    assert result.margins.shape == (50_000, len(MARGIN_COLUMNS))
+    for bit, column in zip(Test, result.margins.T, strict=True):
+        np.testing.assert_array_equal((result.failed & bit) != 0, column < 0)
+    np.testing.assert_array_equal(result.feasible, result.failed == 0)
+    np.testing.assert_array_equal(result.feasible, result.margin >= 0)
+    assert int(SUPPORT_TESTS) == 3
+    assert 0 < result.feasible.sum() < 50_000
+
+
+def _edge_circles(geometry: Geometry, pose: np.ndarray) -> list[np.ndarray]:
+    """The six hole edges (3 holes × bottom, top) as dense points (K, 3) in the base frame."""
+    s = geometry.supports
+    R = rotation_matrices(pose[None, 3:])[0]
+    circles = []
+    for centre in s.hole_centers:
+        for edge_z in (-0.5 * s.ring_thickness, 0.5 * s.ring_thickness):
+            ring = np.column_stack(
+                [
+                    centre[0] + s.hole_radius * np.cos(TAU),
+                    centre[1] + s.hole_radius * np.sin(TAU),
+                    np.full_like(TAU, edge_z),
+                ]
+            )
+            circles.append(ring @ R.T + pose[:3])
+    return circles
+
+
+def _support_reference(geometry: Geometry, pose: np.ndarray) -> float:
+    s = geometry.supports
+    circles = _edge_circles(geometry, pose)
+    bottoms, tops = circles[0::2], circles[1::2]
+    return min(
+        min(c[:, 2].min() - s.bottom_z for c in bottoms), min(s.top_z - c[:, 2].max() for c in tops)
+    )
+
+
+def _tube_reference(geometry: Geometry, pose: np.ndarray) -> float:
+    """The least horizontal distance from a hole edge to its tube's axis, less the tube radius:
+    zero exactly when the tube touches an edge."""
+    s = geometry.supports
+    circles = _edge_circles(geometry, pose)
+    gaps = [
+        np.hypot(c[:, 0] - s.tube_centers[i // 2, 0], c[:, 1] - s.tube_centers[i // 2, 1]).min()
+        for i, c in enumerate(circles)
+    ]
+    return min(gaps) - s.tube_radius
+
+
+def _covering_reference(geometry: Geometry, pose: np.ndarray) -> float:
+    s = geometry.supports
+    angles = inverse(geometry, pose[None]).angles
+    P, T = geometry.crank_points(angles)[0], geometry.ring_points(pose[None])[0]
+    u = np.linspace(0, 1, 801)
+    gaps = []
+    for wheel in range(6):
+        q0, q1 = s.covering_segments[wheel // 2]
+        rod = P[wheel] + u[:, None] * (T[wheel] - P[wheel])
+        cover = q0 + u[:, None] * (q1 - q0)
+        gaps.append(np.linalg.norm(rod[:, None, :] - cover[None, :, :], axis=2).min())
+    return min(gaps) - s.rod_radius - s.covering_radius
+
+
+def _random_feasible(geometry: Geometry, count: int, seed: int) -> np.ndarray:
+    poses = box_poses(200_000, seed)
+    return poses[check(geometry, poses).feasible][:count]
+
+
+def test_support_margin_is_the_exact_clearance(geometry: Geometry) -> None:
+    for pose in _random_feasible(geometry, 40, seed=3):
+        assert check(geometry, pose[None]).margins[0, 0] == pytest.approx(
+            _support_reference(geometry, pose), abs=1e-6
+        )
+
+
+def test_covering_margin_is_the_exact_clearance(geometry: Geometry) -> None:
+    for pose in _random_feasible(geometry, 15, seed=4):
+        # The dense reference overestimates the gap by at most its sampling step.
+        assert check(geometry, pose[None]).margins[0, 2] == pytest.approx(
+            _covering_reference(geometry, pose), abs=2e-3
+        )
+
+
+def test_wheel_margin_is_the_distance_to_the_wheel_limits(geometry: Geometry) -> None:
+    poses = _random_feasible(geometry, 2000, seed=5)
+    theta = inverse(geometry, poses).angles
+    margin = check(geometry, poses).margins[:, 4]
+    assert np.all(margin <= (np.pi / 2 - np.abs(theta)).min(axis=1) + 1e-12)
+
+
+def test_link_angles_rebuild_the_rod_direction(geometry: Geometry) -> None:
+    # w = cos β (cos α W0 + sin α C) + sin β A: the frame spans the rod's directions.
+    W0, C, A = joint_frames(geometry)
+    for frame in (W0, C, A):
+        np.testing.assert_allclose(np.linalg.norm(frame, axis=1), 1.0, atol=1e-14)
+    np.testing.assert_allclose(np.sum(W0 * A, axis=1), 0.0, atol=1e-14)
+    np.testing.assert_allclose(np.sum(W0 * C, axis=1), 0.0, atol=1e-14)
+    np.testing.assert_allclose(
+        A[:, 2], 0.0, atol=1e-14
+    )  # the rotational joint's axis is horizontal
+    home = check(geometry, np.zeros((1, 6))).margins[0, 3]
+    assert home == pytest.approx(np.pi / 4, abs=1e-12)  # at home only the flex range binds
+
+
+def _directions(count: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    d = rng.normal(size=(count, 6)) * [1.0, 1.0, 1.0, 0.03, 0.03, 0.03]
+    return d / np.linalg.norm(d[:, :3], axis=1, keepdims=True)
+
+
+REFERENCES = {
+    Test.SUPPORT: _support_reference,
+    Test.TUBES: _tube_reference,
+    Test.COVERING: _covering_reference,
+}
+
+
+def test_margins_change_sign_exactly_where_the_parts_touch(geometry: Geometry) -> None:
+    """Bisect the boundary along random rays from home; where a geometric test stops the ray,
+    a brute-force model of the parts (dense points on the circles and segments) must show them
+    touching there: its clearance is zero to the model's resolution."""
+    seen: set[Test] = set()
+    for direction in _directions(60, seed=6):
+        t, failed = _first_infeasible(geometry, direction, 60.0)
+        boundary = direction * t
+        margins = check(geometry, boundary[None]).margins[0]
+        for test in Test:
+            if failed & test:
+                seen.add(test)
+                column = list(Test).index(test)
+                # 1e-6, not 1e-12: the reach part of the wheel margin grows like a square root
+                # from the tangency, so 1e-16 of travel moves it by 1e-8.
+                assert abs(margins[column]) < 1e-6
+                if test in REFERENCES:
+                    assert REFERENCES[test](geometry, boundary) == pytest.approx(0.0, abs=2e-3)
+    assert {Test.SUPPORT, Test.TUBES} <= seen
+
+
+def test_tube_margin_zero_is_a_real_touch_at_strong_tilt(geometry: Geometry) -> None:
+    # The tube's section in a strongly tilted hole is an ellipse: the Newton search for its
+    # farthest point must still find the touch exactly.
+    for direction in _directions(40, seed=7) * [1, 1, 1, 8, 8, 8]:
+        direction = direction / np.linalg.norm(direction[:3])
+        margin = lambda t: check(geometry, (direction * t)[None]).margins[0, 1]  # noqa: E731
+        if margin(0.0) <= 0 or margin(60.0) >= 0:
+            continue
+        lo, hi = 0.0, 60.0
+        for _ in range(70):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if margin(mid) > 0 else (lo, mid)
+        assert _tube_reference(geometry, direction * lo) == pytest.approx(0.0, abs=2e-3)
+
+
+def test_bad_poses_are_refused(geometry: Geometry) -> None:
+    with pytest.raises(KinematicsError, match=r"poses must have shape \(N, 6\), got \(2, 3\)"):
+        check(geometry, np.zeros((2, 3)))
+    with pytest.raises(KinematicsError, match=r"poses\[0, 1\] = nan: every value must be finite"):
+        check(geometry, np.array([[0.0, np.nan, 0, 0, 0, 0]]))
