@@ -242,15 +242,17 @@ def test_margins_change_sign_exactly_where_the_parts_touch(geometry: Geometry) -
 def test_tube_margin_zero_is_a_real_touch_at_strong_tilt(geometry: Geometry) -> None:
     # The tube's section in a strongly tilted hole is an ellipse: the Newton search for its
     # farthest point must still find the touch exactly.
+    def tube_margin(pose: np.ndarray) -> float:
+        return float(check(geometry, pose[None]).margins[0, 1])
+
     for direction in _directions(40, seed=7) * [1, 1, 1, 8, 8, 8]:
         direction = direction / np.linalg.norm(direction[:3])
-        margin = lambda t: check(geometry, (direction * t)[None]).margins[0, 1]  # noqa: E731
-        if margin(0.0) <= 0 or margin(60.0) >= 0:
+        if tube_margin(0.0 * direction) <= 0 or tube_margin(60.0 * direction) >= 0:
             continue
         lo, hi = 0.0, 60.0
         for _ in range(70):
             mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if margin(mid) > 0 else (lo, mid)
+            lo, hi = (mid, hi) if tube_margin(mid * direction) > 0 else (lo, mid)
         assert _tube_reference(geometry, direction * lo) == pytest.approx(0.0, abs=2e-3)
 
 
