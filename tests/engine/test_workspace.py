@@ -133,9 +133,9 @@ def _support_reference(geometry: Geometry, pose: np.ndarray) -> float:
     s = geometry.supports
     circles = _edge_circles(geometry, pose)
     bottoms, tops = circles[0::2], circles[1::2]
-    return min(
-        min(c[:, 2].min() - s.bottom_z for c in bottoms), min(s.top_z - c[:, 2].max() for c in tops)
-    )
+    low = min(c[:, 2].min() - s.bottom_z for c in bottoms)
+    high = min(s.top_z - c[:, 2].max() for c in tops)
+    return float(min(low, high))
 
 
 def _tube_reference(geometry: Geometry, pose: np.ndarray) -> float:
@@ -147,7 +147,7 @@ def _tube_reference(geometry: Geometry, pose: np.ndarray) -> float:
         np.hypot(c[:, 0] - s.tube_centers[i // 2, 0], c[:, 1] - s.tube_centers[i // 2, 1]).min()
         for i, c in enumerate(circles)
     ]
-    return min(gaps) - s.tube_radius
+    return float(min(gaps) - s.tube_radius)
 
 
 def _covering_reference(geometry: Geometry, pose: np.ndarray) -> float:
@@ -161,7 +161,7 @@ def _covering_reference(geometry: Geometry, pose: np.ndarray) -> float:
         rod = P[wheel] + u[:, None] * (T[wheel] - P[wheel])
         cover = q0 + u[:, None] * (q1 - q0)
         gaps.append(np.linalg.norm(rod[:, None, :] - cover[None, :, :], axis=2).min())
-    return min(gaps) - s.rod_radius - s.covering_radius
+    return float(min(gaps) - s.rod_radius - s.covering_radius)
 
 
 def _random_feasible(geometry: Geometry, count: int, seed: int) -> np.ndarray:
@@ -208,7 +208,8 @@ def test_link_angles_rebuild_the_rod_direction(geometry: Geometry) -> None:
 def _directions(count: int, seed: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
     d = rng.normal(size=(count, 6)) * [1.0, 1.0, 1.0, 0.03, 0.03, 0.03]
-    return d / np.linalg.norm(d[:, :3], axis=1, keepdims=True)
+    unit: np.ndarray = d / np.linalg.norm(d[:, :3], axis=1, keepdims=True)
+    return unit
 
 
 REFERENCES = {
