@@ -176,17 +176,30 @@ VALIDATION_POSES = 1000
 """Poses in a validation run (thesis 4.4: 1,000)."""
 
 
+Population = Literal["reachable", "feasible"]
+
+
 def validation_poses(
-    geometry: Geometry, count: int = VALIDATION_POSES, seed: int = 0
+    geometry: Geometry,
+    count: int = VALIDATION_POSES,
+    seed: int = 0,
+    population: Population = "reachable",
 ) -> FloatArray:
-    """``count`` random poses in the thesis grid's box that the exact IK reaches in range."""
+    """``count`` random poses, uniform in the thesis grid's box, that the exact IK reaches in
+    range (``"reachable"``), or that pass all five workspace tests (``"feasible"``: the thesis's
+    own choice in 4.4, which drew from its feasible configurations)."""
+    from engine.workspace import check  # the workspace builds on the kinematics, not the reverse
+
     rng = np.random.default_rng(seed)
     half = np.array([FIT_GRID_XY_MM, FIT_GRID_XY_MM, FIT_GRID_Z_MM, *(3 * [np.pi / 4])])
     found: list[FloatArray] = []
     total = 0
     while total < count:
         batch = rng.uniform(-half, half, size=(50 * count, 6))
-        batch = batch[inverse(geometry, batch).reachable.all(axis=1)]
+        if population == "feasible":
+            batch = batch[check(geometry, batch).feasible]
+        else:
+            batch = batch[inverse(geometry, batch).reachable.all(axis=1)]
         found.append(batch)
         total += len(batch)
     return np.concatenate(found)[:count]

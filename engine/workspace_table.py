@@ -9,12 +9,13 @@ import math
 import re
 from collections.abc import Callable, Iterator
 from concurrent.futures import Executor, Future, as_completed
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
 import numpy.typing as npt
 
+from engine import workspace
 from engine.errors import IxiError
 from engine.geometry import Geometry
 from engine.rotations import rotation_matrices
@@ -163,6 +164,9 @@ class WorkspaceTable:
     """`Geometry.fingerprint()` of the robot the table was built for."""
     failed: UInt8Array
     """(grid.size,) bitmask of the failed tests per grid pose, flat index order; read-only."""
+    check_version: int = field(default_factory=lambda: workspace.CHECK_VERSION)
+    """`engine.workspace.CHECK_VERSION` of the tests that computed ``failed`` (0 for an archive
+    written before the version was recorded): a table of another version is stale."""
 
     def __post_init__(self) -> None:
         failed = np.asarray(self.failed)
@@ -205,7 +209,12 @@ class WorkspaceTable:
             if progress is not None:
                 progress(done, total)
         failed.setflags(write=False)
-        return cls(grid=grid, fingerprint=geometry.fingerprint(), failed=failed)
+        return cls(
+            grid=grid,
+            fingerprint=geometry.fingerprint(),
+            failed=failed,
+            check_version=workspace.CHECK_VERSION,
+        )
 
     @cached_property
     def feasible(self) -> BoolArray:
@@ -348,6 +357,7 @@ class WorkspaceTable:
             highs=np.array(self.grid.highs, dtype=np.float64),
             counts=np.array(self.grid.counts, dtype=np.int64),
             failed=self.failed,
+            check_version=np.array(self.check_version, dtype=np.int64),
         )
         return buffer.getvalue()
 
@@ -377,7 +387,20 @@ class WorkspaceTable:
         grid = Grid(
             lows=tuple(lows.tolist()), highs=tuple(highs.tolist()), counts=tuple(counts.tolist())
         )
-        return cls(grid=grid, fingerprint=str(arrays["fingerprint"]), failed=arrays["failed"])
+        # Archives from before the check version was recorded lack it: they read as version 0,
+        # which no `CHECK_VERSION` is, so the cache rebuilds them.
+        version = arrays.get("check_version", np.array(0))
+        if version.shape != () or version.dtype.kind not in "iu":
+            raise WorkspaceError(
+                f"workspace table archive: check_version must be one integer, got {version.dtype} "
+                f"{version.shape}: rebuild it"
+            )
+        return cls(
+            grid=grid,
+            fingerprint=str(arrays["fingerprint"]),
+            failed=arrays["failed"],
+            check_version=int(version),
+        )
 
 
 def _run(

@@ -137,11 +137,19 @@ def main() -> None:
     )
     header = f"  {'fit':<10} {'set':<9} {'p50 mm':>8} {'p95 mm':>8} {'p50 °':>8} {'p95 °':>8}  lost"
     print(header)
+    feasible = ik_approx.validation_poses(g, ik_approx.VALIDATION_POSES, args.seed, "feasible")
     for method in ("two-stage", "direct"):
-        v = ik_approx.validate(g, ik_approx.fit(g, method), val_poses)
-        for name, subset in (("all", np.ones(len(val_poses), bool)), ("in-grid", in_grid)):
-            pos = np.nan_to_num(v.position_error_mm[subset], nan=np.inf)
-            rot = np.nan_to_num(v.rotation_error_deg[subset], nan=np.inf)
+        approx = ik_approx.fit(g, method)
+        v = ik_approx.validate(g, approx, val_poses)
+        vf = ik_approx.validate(g, approx, feasible)
+        sets = (
+            ("all", v, np.ones(len(val_poses), bool)),
+            ("in-grid", v, in_grid),
+            ("feasible", vf, np.ones(len(feasible), bool)),
+        )
+        for name, report, subset in sets:
+            pos = np.nan_to_num(report.position_error_mm[subset], nan=np.inf)
+            rot = np.nan_to_num(report.rotation_error_deg[subset], nan=np.inf)
             p = [np.percentile(x, k, method="inverted_cdf") for x in (pos, rot) for k in (50, 95)]
             lost = int(np.isinf(pos).sum())
             print(

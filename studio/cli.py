@@ -1,18 +1,26 @@
-"""The `ixi-studio` command line: robot info, inverse and forward kinematics, firmware export."""
+"""The `ixi-studio` command line: robot info, kinematics, firmware export, the workspace."""
 
 from __future__ import annotations
 
 import json
 import math
+import os
+import signal
 import sys
+import time
+from collections.abc import Callable, Iterator
+from concurrent.futures import Executor
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import click
 import numpy as np
 
 from engine import Geometry, IxiError, forward, ik_approx, inverse, jacobian
 from engine.ik_export import c_header
+from engine.workspace_table import Grid, WorkspaceTable
+from studio import workspace_cache, workspace_report
 
 THESIS_P95_POSITION_MM = 1.0
 """Thesis 4.4: 95 % of position errors of the polynomial IK are below 1 mm."""
@@ -174,30 +182,48 @@ def ik_export(ctx: click.Context, c_path: Path, method: ik_approx.Method) -> Non
     show_default=True,
 )
 @click.option(
+    "--population",
+    type=click.Choice(["reachable", "feasible", "both"]),
+    default="both",
+    show_default=True,
+    help="Random box poses the exact IK reaches, or that pass the workspace check (the thesis's).",
+)
+@click.option(
     "--poses",
     "count",
     type=click.IntRange(min=10),
     default=ik_approx.VALIDATION_POSES,
     show_default=True,
-    help="Random reachable poses in the thesis grid's box.",
+    help="Random poses in the thesis grid's box, per population.",
 )
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--json", "as_json", is_flag=True)
 @click.pass_context
-def ik_validate(ctx: click.Context, method: str, count: int, seed: int, as_json: bool) -> None:
+def ik_validate(
+    ctx: click.Context, method: str, population: str, count: int, seed: int, as_json: bool
+) -> None:
     """Validate the polynomial IK as thesis 4.4 did: drive exact FK with its angles."""
     g = _geometry(ctx)
-    poses = ik_approx.validation_poses(g, count, seed)
-    methods: list[ik_approx.Method] = ["two-stage", "direct"] if method == "both" else [method]  # type: ignore[list-item]
+    methods = ["two-stage", "direct"] if method == "both" else [method]
+    populations = ["reachable", "feasible"] if population == "both" else [population]
+    fits = {m: ik_approx.fit(g, m) for m in methods}  # type: ignore[arg-type]
     report = []
-    for m in methods:
-        v = ik_approx.validate(g, ik_approx.fit(g, m), poses)
-        row: dict[str, Any] = {"method": m, "poses": count, "out_of_range": v.out_of_range}
-        for q in (50, 95, 99):
-            pos, rot = v.percentile(q)
-            row[f"p{q}_position_mm"] = pos if math.isfinite(pos) else None
-            row[f"p{q}_rotation_deg"] = rot if math.isfinite(rot) else None
-        report.append(row)
+    for pop in populations:
+        poses = ik_approx.validation_poses(g, count, seed, pop)  # type: ignore[arg-type]
+        for m, approx in fits.items():
+            v = ik_approx.validate(g, approx, poses)
+            row: dict[str, Any] = {
+                "method": m,
+                "population": pop,
+                "poses": count,
+                "out_of_range": v.out_of_range,
+                "unconverged": v.unconverged,
+            }
+            for q in (50, 95, 99):
+                pos, rot = v.percentile(q)
+                row[f"p{q}_position_mm"] = pos if math.isfinite(pos) else None
+                row[f"p{q}_rotation_deg"] = rot if math.isfinite(rot) else None
+            report.append(row)
     if as_json:
         _emit_json(
             {
@@ -211,20 +237,21 @@ def ik_validate(ctx: click.Context, method: str, count: int, seed: int, as_json:
     def fmt(value: float | None, unit: str) -> str:
         return f"{value:8.3f} {unit}" if value is not None else f"{'inf':>8} {unit}"
 
-    click.echo(f"{count} random poses in the thesis box that the exact IK reaches (seed {seed})")
+    click.echo(f"{count} random poses per population in the thesis box (seed {seed})")
     click.echo(
-        f"{'fit':<10} {'p50 position':>14} {'p95 position':>14} {'p50 rotation':>14} "
-        f"{'p95 rotation':>14}  out of range"
+        f"{'fit':<10} {'population':<10} {'p50 position':>14} {'p95 position':>14} "
+        f"{'p50 rotation':>14} {'p95 rotation':>14}  not evaluable"
     )
     for row in report:
         click.echo(
-            f"{row['method']:<10} {fmt(row['p50_position_mm'], 'mm'):>14} "
-            f"{fmt(row['p95_position_mm'], 'mm'):>14} {fmt(row['p50_rotation_deg'], '°'):>14} "
-            f"{fmt(row['p95_rotation_deg'], '°'):>14}  {row['out_of_range']}"
+            f"{row['method']:<10} {row['population']:<10} "
+            f"{fmt(row['p50_position_mm'], 'mm'):>14} {fmt(row['p95_position_mm'], 'mm'):>14} "
+            f"{fmt(row['p50_rotation_deg'], '°'):>14} {fmt(row['p95_rotation_deg'], '°'):>14}  "
+            f"{row['out_of_range'] + row['unconverged']}"
         )
     click.echo(
-        f"{'thesis 4.4':<10} {'':>14} {fmt(THESIS_P95_POSITION_MM, 'mm'):>14} {'':>14} "
-        f"{fmt(THESIS_P95_ROTATION_DEG, '°'):>14}"
+        f"{'thesis 4.4':<10} {'feasible':<10} {'':>14} {fmt(THESIS_P95_POSITION_MM, 'mm'):>14} "
+        f"{'':>14} {fmt(THESIS_P95_ROTATION_DEG, '°'):>14}"
     )
 
 
@@ -259,6 +286,268 @@ def fk(ctx: click.Context, angles: tuple[str, ...], deg: bool, as_json: bool) ->
             click.echo(f"did not converge in {result.iterations} Newton steps", err=True)
     if not result.converged[0]:
         ctx.exit(1)
+
+
+@cli.group()
+def workspace() -> None:
+    """The precomputed workspace table: build it, report on it (thesis chapter 5)."""
+
+
+SCHEDULER_TIMEOUT_S = 5
+"""How long `--scheduler` waits for the Dask scheduler to answer, s."""
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def _table_options(command: F) -> F:
+    """The options that choose and build the table, shared by `workspace build` and `report`."""
+    for option in reversed(
+        [
+            click.option(
+                "--grid",
+                "grid_text",
+                default="thesis",
+                show_default=True,
+                metavar="thesis|fine|NxNxNxNxNxN",
+                help="The grid over the thesis's box (x, y ±8 mm, z ±12 mm, rotations ±45°): "
+                "'thesis' (15 points an axis), 'fine' (21), or six point counts.",
+            ),
+            click.option(
+                "--workers",
+                type=click.IntRange(min=0),
+                help="Processes for a local build (default, or 0: one per core).",
+            ),
+            click.option(
+                "--scheduler",
+                metavar="ADDR",
+                help="Build on the Dask cluster of this scheduler, e.g. tcp://10.0.0.5:8786 "
+                "(needs ixi-studio[distributed] here and the studio on the workers).",
+            ),
+            click.option("--rebuild", is_flag=True, help="Build even if the cache has the table."),
+        ]
+    ):
+        command = option(command)
+    return command
+
+
+@contextmanager
+def _local_executor(workers: int | None) -> Iterator[Executor]:
+    """The process pool of `workspace_cache.default_executor`, its workers deaf to Ctrl-C.
+
+    Ctrl-C signals every process of the terminal's group. The workers would each die with a
+    traceback; this process alone should stop, cancel the queued chunks and save nothing. A
+    process started while SIGINT is ignored keeps ignoring it (Python installs its
+    KeyboardInterrupt handler only over the default), so SIGINT is ignored while the pool
+    starts its workers: one per submitted task until there are ``workers``.
+    """
+    with workspace_cache.default_executor(workers) as pool:
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            for _ in range(workers or os.cpu_count() or 1):
+                pool.submit(int)
+        finally:
+            signal.signal(signal.SIGINT, previous)
+        try:
+            yield pool
+        finally:
+            # After Ctrl-C, drop the queued chunks rather than wait for them.
+            pool.shutdown(cancel_futures=True)
+
+
+@contextmanager
+def _dask_executor(address: str) -> Iterator[Executor]:
+    """The executor of a Dask cluster, through its scheduler at ``address``."""
+    try:
+        import distributed
+        from distributed.comm.addressing import parse_address, parse_host_port
+    except ImportError:
+        raise CliError(
+            "--scheduler needs Dask: install ixi-studio[distributed] (pip install "
+            "'ixi-studio[distributed]')"
+        ) from None
+    try:
+        # Checked here: a Client given a malformed address fails and then, collected, prints a
+        # traceback of its own.
+        parse_host_port(parse_address(address)[1])
+    except ValueError as exc:
+        raise CliError(f"--scheduler {address!r}: {exc}: give it as tcp://HOST:PORT") from None
+    try:
+        client = distributed.Client(address, timeout=SCHEDULER_TIMEOUT_S, set_as_default=False)
+    except (OSError, TimeoutError):
+        raise CliError(
+            f"no Dask scheduler answered at {address} within {SCHEDULER_TIMEOUT_S} s: start one "
+            "(`dask scheduler`) or check the address"
+        ) from None
+    with client:
+        yield client.get_executor()
+
+
+def _table(
+    g: Geometry,
+    grid_text: str,
+    workers: int | None,
+    scheduler: str | None,
+    rebuild: bool,
+    note: Callable[[str], None],
+) -> tuple[WorkspaceTable, Path]:
+    """Load the table from the cache, or build and save it with a progress bar on stderr; tell
+    ``note`` how it went. Ctrl-C stops the build and leaves the cache as it was: `save` writes
+    a temporary file and renames it, and only once the table is complete."""
+    grid = Grid.parse(grid_text)
+    if workers is not None and scheduler is not None:
+        raise CliError(
+            "--workers sets the processes of a local build: with --scheduler the cluster's "
+            "workers build the table"
+        )
+    start = time.perf_counter()
+    table = None if rebuild else workspace_cache.load(g, grid)
+    path = workspace_cache.table_path(g.fingerprint(), grid)
+    if table is not None:
+        note(f"loaded the table from the cache in {time.perf_counter() - start:.2f} s")
+        return table, path
+    if scheduler is not None:
+        executor, where = _dask_executor(scheduler), f"on the Dask cluster at {scheduler}"
+    else:
+        count = workers or os.cpu_count() or 1
+        executor = _local_executor(workers)
+        where = f"with {count} worker process{'es' if count > 1 else ''}"
+    start = time.perf_counter()
+    with (
+        executor as pool,
+        click.progressbar(
+            length=grid.size,
+            label=f"checking {grid.size:,} poses {where}",
+            file=sys.stderr,
+            show_eta=True,
+        ) as bar,
+    ):
+
+        def progress(done: int, total: int) -> None:
+            bar.update(done - bar.pos)
+
+        table = WorkspaceTable.build(g, grid, executor=pool, progress=progress)
+    path = workspace_cache.save(table)
+    note(f"built the table {where} in {time.perf_counter() - start:.1f} s")
+    return table, path
+
+
+def _table_lines(table: WorkspaceTable, path: Path) -> list[str]:
+    """Where the table is, its size and grid."""
+    grid = table.grid
+    name = workspace_report.grid_name(grid)
+    counts = "x".join(map(str, grid.counts))
+    return [
+        f"table     {path} ({path.stat().st_size / 1e6:.2f} MB)",
+        f"grid      {name if name == counts else f'{name}, {counts}'} ({grid.size:,} poses)",
+    ]
+
+
+@workspace.command("build")
+@_table_options
+@click.pass_context
+def workspace_build(
+    ctx: click.Context, grid_text: str, workers: int | None, scheduler: str | None, rebuild: bool
+) -> None:
+    """Build the workspace table, or load it from the cache (IXI_STUDIO_CACHE overrides where)."""
+    table, path = _table(_geometry(ctx), grid_text, workers, scheduler, rebuild, click.echo)
+    share = 100 * table.feasible_count / table.grid.size
+    for line in [*_table_lines(table, path), f"feasible  {table.feasible_count:,} ({share:.3f} %)"]:
+        click.echo(line)
+
+
+@workspace.command("report")
+@_table_options
+@click.option("--json", "as_json", is_flag=True, help="Print the report as one JSON object.")
+@click.option(
+    "--plot",
+    "plot_dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Write positions.png, orientations.png and tests.png into this directory.",
+)
+@click.pass_context
+def workspace_report_command(
+    ctx: click.Context,
+    grid_text: str,
+    workers: int | None,
+    scheduler: str | None,
+    rebuild: bool,
+    as_json: bool,
+    plot_dir: Path | None,
+) -> None:
+    """The workspace beside thesis 5.2: counts per test, travel and rotations from home.
+
+    The travel and rotations come from the exact check, bisected along each axis from home;
+    the counts from the table of the chosen grid, built first if the cache lacks it.
+    """
+    g = _geometry(ctx)
+    table, path = _table(
+        g, grid_text, workers, scheduler, rebuild, lambda text: click.echo(text, err=True)
+    )
+    summary = workspace_report.report(g, table)
+    plots: list[Path] = []
+    if plot_dir is not None:
+        try:
+            import matplotlib  # noqa: F401
+        except ImportError:
+            raise CliError("--plot needs matplotlib: install ixi-studio[docs]") from None
+        plots = workspace_report.write_plots(table, summary, plot_dir)
+    if as_json:
+        data = summary.to_json()
+        data["table"] = {"path": str(path), "bytes": path.stat().st_size}
+        data["plots"] = [str(p) for p in plots]
+        _emit_json(data)
+        return
+    for line in [*_table_lines(table, path), "", *_report_lines(summary)]:
+        click.echo(line)
+    for p in plots:
+        click.echo(f"wrote {p}")
+
+
+def _report_lines(r: workspace_report.WorkspaceReport) -> list[str]:
+    """The report as text, the thesis's figures beside ours."""
+    thesis_share = 100 * workspace_report.THESIS_FEASIBLE / workspace_report.THESIS_POSES
+    lines = [
+        f"{'feasible':<28}{r.feasible:>12,}  {100 * r.feasible_share:7.3f} % of the grid   "
+        f"thesis 5.2: about {workspace_report.THESIS_FEASIBLE:,} of "
+        f"{workspace_report.THESIS_POSES:,} ({thesis_share:.3f} %)",
+        f"{'infeasible':<28}{r.infeasible:>12,}",
+    ]
+    for name, count in r.failing.items():
+        lines.append(
+            f"{'  failing ' + name:<28}{count:>12,}  {100 * count / max(r.infeasible, 1):7.3f} % "
+            f"of the infeasible   failing only it: {r.failing_only[name]:,}"
+        )
+    lines.append(
+        f"{'  no support test fails':<28}{r.infeasible_without_support_failure:>12,}  "
+        f"{100 * r.without_support_share:7.3f} % of the infeasible   thesis 5.2: the supports "
+        "reject almost all"
+    )
+    lines += ["", "travel from home at zero rotation (exact check, bisected to 1e-9 mm)"]
+    lines.append(_range_header("mm"))
+    thesis = workspace_report.THESIS_TRAVEL_MM
+    for a in r.travel:
+        note = f"thesis 5.2: {thesis[a.axis]:g} mm"
+        if a.axis == "z":
+            note += f" (ours ≤ {workspace_report.DESIGN_Z_TRAVEL_MAX_MM:g} mm by design)"
+        lines.append(_range_line(a, note))
+    lines += ["", "single-axis rotations from home (exact check, bisected to 1e-9 rad)"]
+    lines.append(_range_header("°"))
+    for a in r.rotation:
+        note = f"thesis 5.2: none reaches {workspace_report.THESIS_ROTATION_BELOW_DEG:g}°"
+        lines.append(_range_line(a, note))
+    return lines
+
+
+def _range_header(unit: str) -> str:
+    low, high, total = (f"{name} [{unit}]" for name in ("low", "high", "total"))
+    return f"{'axis':<6}{low:>12}{high:>12}{total:>12}  stopped by (low, high)"
+
+
+def _range_line(a: workspace_report.AxisRange, note: str) -> str:
+    stops = ", ".join(
+        workspace_report.stop_name(s) or "none" for s in (a.low_stop, a.high_stop)
+    )
+    return f"{a.axis:<6}{a.low:>+12.6f}{a.high:>+12.6f}{a.total:>12.6f}  {stops:<24}{note}"
 
 
 def main(argv: list[str] | None = None) -> None:

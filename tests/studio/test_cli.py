@@ -135,5 +135,15 @@ def test_validate_reports_beside_the_thesis() -> None:
     assert done.returncode == 0, done.stderr
     data = json.loads(done.stdout)
     assert data["thesis_p95_position_mm"] == 1.0 and data["thesis_p95_rotation_deg"] == 1.4
-    assert [f["method"] for f in data["fits"]] == ["two-stage", "direct"]
+    rows = [(f["population"], f["method"]) for f in data["fits"]]
+    assert rows == [
+        ("reachable", "two-stage"),
+        ("reachable", "direct"),
+        ("feasible", "two-stage"),
+        ("feasible", "direct"),
+    ]
     assert all(f["poses"] == 200 for f in data["fits"])
+    # On the thesis's population the direct fit lands every pose, 95 % of them within 1.5 mm.
+    direct_feasible = data["fits"][3]
+    assert direct_feasible["out_of_range"] == direct_feasible["unconverged"] == 0
+    assert direct_feasible["p95_position_mm"] < 1.5
