@@ -315,7 +315,7 @@ def _table_options(command: F) -> F:
             click.option(
                 "--workers",
                 type=click.IntRange(min=0),
-                help="Processes for a local build (default, or 0: one per core).",
+                help="Processes for a local build; 0 or none given: one per core.",
             ),
             click.option(
                 "--scheduler",
@@ -372,14 +372,16 @@ def _dask_executor(address: str) -> Iterator[Executor]:
     except ValueError as exc:
         raise CliError(f"--scheduler {address!r}: {exc}: give it as tcp://HOST:PORT") from None
     try:
-        client = distributed.Client(address, timeout=SCHEDULER_TIMEOUT_S, set_as_default=False)
+        client = distributed.Client(  # type: ignore[no-untyped-call]
+            address, timeout=SCHEDULER_TIMEOUT_S, set_as_default=False
+        )
     except (OSError, TimeoutError):
         raise CliError(
             f"no Dask scheduler answered at {address} within {SCHEDULER_TIMEOUT_S} s: start one "
             "(`dask scheduler`) or check the address"
         ) from None
     with client:
-        yield client.get_executor()
+        yield client.get_executor()  # type: ignore[no-untyped-call]
 
 
 def _table(
@@ -497,57 +499,10 @@ def workspace_report_command(
         data["plots"] = [str(p) for p in plots]
         _emit_json(data)
         return
-    for line in [*_table_lines(table, path), "", *_report_lines(summary)]:
+    for line in [*_table_lines(table, path), "", *summary.text_lines()]:
         click.echo(line)
     for p in plots:
         click.echo(f"wrote {p}")
-
-
-def _report_lines(r: workspace_report.WorkspaceReport) -> list[str]:
-    """The report as text, the thesis's figures beside ours."""
-    thesis_share = 100 * workspace_report.THESIS_FEASIBLE / workspace_report.THESIS_POSES
-    lines = [
-        f"{'feasible':<28}{r.feasible:>12,}  {100 * r.feasible_share:7.3f} % of the grid   "
-        f"thesis 5.2: about {workspace_report.THESIS_FEASIBLE:,} of "
-        f"{workspace_report.THESIS_POSES:,} ({thesis_share:.3f} %)",
-        f"{'infeasible':<28}{r.infeasible:>12,}",
-    ]
-    for name, count in r.failing.items():
-        lines.append(
-            f"{'  failing ' + name:<28}{count:>12,}  {100 * count / max(r.infeasible, 1):7.3f} % "
-            f"of the infeasible   failing only it: {r.failing_only[name]:,}"
-        )
-    lines.append(
-        f"{'  no support test fails':<28}{r.infeasible_without_support_failure:>12,}  "
-        f"{100 * r.without_support_share:7.3f} % of the infeasible   thesis 5.2: the supports "
-        "reject almost all"
-    )
-    lines += ["", "travel from home at zero rotation (exact check, bisected to 1e-9 mm)"]
-    lines.append(_range_header("mm"))
-    thesis = workspace_report.THESIS_TRAVEL_MM
-    for a in r.travel:
-        note = f"thesis 5.2: {thesis[a.axis]:g} mm"
-        if a.axis == "z":
-            note += f" (ours ≤ {workspace_report.DESIGN_Z_TRAVEL_MAX_MM:g} mm by design)"
-        lines.append(_range_line(a, note))
-    lines += ["", "single-axis rotations from home (exact check, bisected to 1e-9 rad)"]
-    lines.append(_range_header("°"))
-    for a in r.rotation:
-        note = f"thesis 5.2: none reaches {workspace_report.THESIS_ROTATION_BELOW_DEG:g}°"
-        lines.append(_range_line(a, note))
-    return lines
-
-
-def _range_header(unit: str) -> str:
-    low, high, total = (f"{name} [{unit}]" for name in ("low", "high", "total"))
-    return f"{'axis':<6}{low:>12}{high:>12}{total:>12}  stopped by (low, high)"
-
-
-def _range_line(a: workspace_report.AxisRange, note: str) -> str:
-    stops = ", ".join(
-        workspace_report.stop_name(s) or "none" for s in (a.low_stop, a.high_stop)
-    )
-    return f"{a.axis:<6}{a.low:>+12.6f}{a.high:>+12.6f}{a.total:>12.6f}  {stops:<24}{note}"
 
 
 def main(argv: list[str] | None = None) -> None:

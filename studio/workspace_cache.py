@@ -11,6 +11,7 @@ from pathlib import Path
 
 import platformdirs
 
+from engine import workspace
 from engine.geometry import Geometry
 from engine.workspace_table import THESIS_GRID, Grid, WorkspaceError, WorkspaceTable
 
@@ -36,14 +37,19 @@ def table_path(fingerprint: str, grid: Grid) -> Path:
 
 def load(geometry: Geometry, grid: Grid) -> WorkspaceTable | None:
     """The cached table of ``geometry`` on ``grid``; None when it is missing, unreadable, or
-    was built for another geometry or grid (the caller rebuilds it)."""
+    was built for another geometry or grid or by another version of the tests
+    (`engine.workspace.CHECK_VERSION`): the caller rebuilds it."""
     fingerprint = geometry.fingerprint()
     try:
         data = table_path(fingerprint, grid).read_bytes()
         table = WorkspaceTable.from_bytes(data)
     except (OSError, WorkspaceError):
         return None
-    if table.fingerprint != fingerprint or table.grid != grid:
+    if (
+        table.fingerprint != fingerprint
+        or table.grid != grid
+        or table.check_version != workspace.CHECK_VERSION
+    ):
         return None
     return table
 

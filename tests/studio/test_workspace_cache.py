@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import os
 import tomllib
 from importlib import resources
@@ -12,7 +13,7 @@ import numpy as np
 import platformdirs
 import pytest
 
-from engine import Geometry
+from engine import Geometry, workspace
 from engine.workspace_table import Grid, WorkspaceError, WorkspaceTable
 from studio.workspace_cache import (
     cache_dir,
@@ -94,6 +95,35 @@ def test_a_stale_file_is_not_loaded(geometry: Geometry) -> None:
     assert load(geometry, TINY) is None
     table, built = load_or_build(geometry, TINY)
     assert built and _same(table, WorkspaceTable.build(geometry, TINY))
+
+
+def test_a_table_of_another_check_version_is_rebuilt(
+    geometry: Geometry, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    table, built = load_or_build(geometry, TINY)
+    assert built and table.check_version == workspace.CHECK_VERSION
+    # The tests change (and CHECK_VERSION with them): the stored table is stale.
+    monkeypatch.setattr(workspace, "CHECK_VERSION", workspace.CHECK_VERSION + 1)
+    assert load(geometry, TINY) is None
+    rebuilt, built = load_or_build(geometry, TINY)
+    assert built and rebuilt.check_version == workspace.CHECK_VERSION
+    back = load(geometry, TINY)
+    assert back is not None and back.check_version == workspace.CHECK_VERSION
+    assert not load_or_build(geometry, TINY)[1]
+
+
+def test_a_table_without_a_check_version_is_rebuilt(geometry: Geometry) -> None:
+    # An archive written before the version was recorded.
+    path = save(WorkspaceTable.build(geometry, TINY))
+    with np.load(path) as archive:
+        arrays = {name: archive[name] for name in archive.files if name != "check_version"}
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **arrays)
+    path.write_bytes(buffer.getvalue())
+    assert WorkspaceTable.from_bytes(path.read_bytes()).check_version == 0
+    assert load(geometry, TINY) is None
+    table, built = load_or_build(geometry, TINY)
+    assert built and table.check_version == workspace.CHECK_VERSION
 
 
 @pytest.mark.parametrize("damage", ["truncate", "garbage", "empty", "directory"])
