@@ -36,6 +36,7 @@ from engine.kinematics import (
     forward,
     inverse,
 )
+from engine.workspace import check
 
 FloatArray = npt.NDArray[np.float64]
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
@@ -174,7 +175,8 @@ def main() -> None:
     ik_error = np.abs(np.array(ik_loop(geometry, loop_input)) - expected.angles)[expected.reachable]
     assert np.all(ik_error <= 1e-12), f"IK loop differs from inverse by {ik_error.max():.3g} rad"
 
-    # 3-4. FK on the wheel angles of reachable poses: batched, then the per-pose loop.
+    # 3-4. FK on the wheel angles of reachable poses (the population: uniform in the
+    # thesis box, every wheel in range): batched, then the per-pose loop.
     truth = reachable_poses(geometry, rng, args.fk_solves)
     angles = inverse(geometry, truth).angles
     forward(geometry, angles[:1000])  # warm-up
@@ -194,6 +196,12 @@ def main() -> None:
     # 5. Targets, machine, report.
     ik |= {"target": IK_TARGET, "pass": ik["median"] >= IK_TARGET}
     fk |= {"target": FK_TARGET, "pass": fk["median"] >= FK_TARGET}
+    # The robot's own population: feasible poses (the workspace check), where reviews run FK.
+    box = rng.uniform(-BOX, BOX, size=(60 * args.fk_solves, 6))
+    feasible_angles = inverse(geometry, box[check(geometry, box).feasible][: args.fk_solves]).angles
+    fk_feasible = timed("FK forward, feasible poses", lambda: forward(geometry, feasible_angles),
+                        len(feasible_angles), repeats, "solves/s")  # fmt: skip
+    fk_feasible |= {"target": FK_TARGET, "pass": fk_feasible["median"] >= FK_TARGET}
     ik_base["max_abs_error_rad"] = float(ik_error.max(initial=0.0))
     fk_base |= {"max_abs_gap": fk_gap, "max_iterations": loop_most}
     round_trip = {f"p{q}": float(np.percentile(error, q)) for q in (50, 99, 100)}
@@ -209,6 +217,7 @@ def main() -> None:
         "ik_baseline": ik_base,
         "ik_speedup": ik["median"] / ik_base["median"],
         "fk": fk,
+        "fk_feasible": fk_feasible,
         "fk_baseline": fk_base,
         "fk_speedup": fk["median"] / fk_base["median"],
         "fk_converged_fraction": float(result.converged.mean()),
@@ -224,7 +233,7 @@ def main() -> None:
         "",
         f"{'figure':<34}{'n':>10}{'median':>12}{'spread (min-max)':>24}{'target':>14}  result",
     ]
-    for fig in (ik, ik_base, fk, fk_base):
+    for fig in (ik, ik_base, fk, fk_feasible, fk_base):
         goal = f">= {fig['target']:,.0f}" if "target" in fig else ""
         verdict = ("PASS" if fig["pass"] else "FAIL") if "target" in fig else "-"
         spread = f"{fig['min']:,.0f}-{fig['max']:,.0f}"
