@@ -15,16 +15,12 @@ os.environ["OPENBLAS_NUM_THREADS"] = "1"
 os.environ["MKL_NUM_THREADS"] = "1"
 
 import argparse
-import json
 import math
-import platform
-import statistics
-import time
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from common import BOX, THREAD_VARS, machine, timed, write_json
 
 from engine.geometry import Geometry
 from engine.kinematics import (
@@ -39,9 +35,6 @@ from engine.kinematics import (
 from engine.workspace import check
 
 FloatArray = npt.NDArray[np.float64]
-THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-BOX = np.array([8.0, 8.0, 12.0, math.pi / 4, math.pi / 4, math.pi / 4])
-"""Half-widths of the thesis's pose box: x, y ±8 mm, z ±12 mm, roll/pitch/yaw ±π/4 rad."""
 IK_TARGET = 2_000_000.0
 FK_TARGET = 150_000.0
 
@@ -53,20 +46,6 @@ def reachable_poses(geometry: Geometry, rng: np.random.Generator, n: int) -> Flo
         poses = rng.uniform(-BOX, BOX, size=(max(n, 1024), 6))
         kept.append(poses[inverse(geometry, poses).reachable.all(axis=1)])
     return np.concatenate(kept)[:n]
-
-
-def timed(
-    name: str, fn: Callable[[], object], count: int, repeats: int, unit: str
-) -> dict[str, Any]:
-    """Call ``fn`` ``repeats`` times; the median and min-max of ``count`` / seconds."""
-    rates = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        rates.append(count / (time.perf_counter() - start))
-    median = statistics.median(rates)
-    return {"name": name, "unit": unit, "count": count, "median": median, "min": min(rates),
-            "max": max(rates), "all": rates}  # fmt: skip
 
 
 def rpy_matrix(roll: float, pitch: float, yaw: float) -> list[list[float]]:
@@ -206,12 +185,9 @@ def main() -> None:
     fk_base |= {"max_abs_gap": fk_gap, "max_iterations": loop_most}
     round_trip = {f"p{q}": float(np.percentile(error, q)) for q in (50, 99, 100)}
     round_trip["fraction_above_1e-6"] = float((error > 1e-6).mean())
-    machine = {"processor": platform.processor() or platform.machine(),
-               "cpu_count": os.cpu_count(), "numpy": np.__version__,
-               "python": platform.python_version(),
-               "threads": {var: os.environ[var] for var in THREAD_VARS}}  # fmt: skip
+    machine_info = machine()
     report: dict[str, Any] = {
-        "machine": machine,
+        "machine": machine_info,
         "args": vars(args),
         "ik": ik,
         "ik_baseline": ik_base,
@@ -227,8 +203,9 @@ def main() -> None:
     lines = [
         "IXI-Play kinematics benchmark, one core",
         f"  {', '.join(f'{v}=1' for v in THREAD_VARS)}, set in os.environ before importing numpy",
-        f"  machine: processor={machine['processor']!r}, cpu_count={machine['cpu_count']}, "
-        f"numpy {machine['numpy']}, python {machine['python']}",
+        f"  machine: processor={machine_info['processor']!r}, "
+        f"cpu_count={machine_info['cpu_count']}, "
+        f"numpy {machine_info['numpy']}, python {machine_info['python']}",
         f"  seed {args.seed}; rate = median of {repeats} repeats, spread = their min-max",
         "",
         f"{'figure':<34}{'n':>10}{'median':>12}{'spread (min-max)':>24}{'target':>14}  result",
@@ -254,11 +231,7 @@ def main() -> None:
         f"; fraction off by > 1e-6: {round_trip['fraction_above_1e-6']:.6f}",
     ]
     print("\n".join(lines))
-    if args.json:
-        with open(args.json, "w", encoding="utf-8") as handle:
-            json.dump(report, handle, indent=2)
-            handle.write("\n")
-        print(f"JSON written to {args.json}")
+    write_json(report, args.json)
 
 
 if __name__ == "__main__":

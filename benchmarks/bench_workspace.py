@@ -20,20 +20,18 @@ os.environ["MKL_NUM_THREADS"] = "1"
 
 import argparse
 import json
-import math
-import platform
 import resource
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from common import BOX, THREAD_VARS, machine, timed, write_json
 
 from engine.geometry import Geometry
 from engine.workspace import check
@@ -41,9 +39,6 @@ from engine.workspace_table import THESIS_GRID, WorkspaceTable
 from studio.workspace_cache import default_executor
 
 FloatArray = npt.NDArray[np.float64]
-THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-BOX = np.array([8.0, 8.0, 12.0, math.pi / 4, math.pi / 4, math.pi / 4])
-"""Half-widths of the thesis's pose box: x, y ±8 mm, z ±12 mm, roll/pitch/yaw ±π/4 rad."""
 MB = 1e6
 BUILD_TARGET_S = 20.0
 MEMORY_TARGET_MB = 2000.0
@@ -94,20 +89,6 @@ def build(mode: str, repeats: int, folder: Path) -> tuple[dict[str, Any], Worksp
                "parent_mb": max(r["parent_mb"] for r in runs),
                "child_mb": max(r["child_mb"] for r in runs)}  # fmt: skip
     return figures, WorkspaceTable.from_bytes(path.read_bytes())
-
-
-def timed(
-    name: str, fn: Callable[[], object], count: int, repeats: int, unit: str
-) -> dict[str, Any]:
-    """Call ``fn`` ``repeats`` times; the median and min-max of ``count`` / seconds."""
-    rates = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        rates.append(count / (time.perf_counter() - start))
-    median = statistics.median(rates)
-    return {"name": name, "unit": unit, "count": count, "median": median, "min": min(rates),
-            "max": max(rates), "all": rates}  # fmt: skip
 
 
 def bench_check(
@@ -183,13 +164,11 @@ def main() -> None:
     others = table.infeasible_without_support_failure()
     others_share = others / (total - feasible)
     feasible_ok = FEASIBLE_RANGE[0] <= feasible <= FEASIBLE_RANGE[1]
-    machine = {"processor": platform.processor() or platform.machine(),
-               "cpu_count": os.cpu_count(), "numpy": np.__version__,
-               "python": platform.python_version(),
-               "threads": {var: os.environ[var] for var in THREAD_VARS},
-               "load_average_1_5_15_min": {"before": load_before, "after": load_after}}  # fmt: skip
+    machine_info = machine() | {
+        "load_average_1_5_15_min": {"before": load_before, "after": load_after}
+    }
     report: dict[str, Any] = {
-        "machine": machine,
+        "machine": machine_info,
         "args": {k: v for k, v in vars(args).items() if k != "build_child"},
         "build_parallel": par,
         "build_serial": ser,
@@ -212,8 +191,9 @@ def main() -> None:
     lines = [
         "IXI-Play workspace benchmark",
         f"  {', '.join(f'{v}=1' for v in THREAD_VARS)}, set in os.environ before importing numpy",
-        f"  machine: processor={machine['processor']!r}, cpu_count={machine['cpu_count']}, "
-        f"numpy {machine['numpy']}, python {machine['python']}",
+        f"  machine: processor={machine_info['processor']!r}, "
+        f"cpu_count={machine_info['cpu_count']}, "
+        f"numpy {machine_info['numpy']}, python {machine_info['python']}",
         f"  load average (1, 5, 15 min) before {fmt_load(load_before)}, after "
         f"{fmt_load(load_after)}",
         f"  seed {args.seed}; rate = median of {repeats} repeats, build = median of "
@@ -262,11 +242,7 @@ def main() -> None:
         f"{100 * contains_share:.3f} %",
     ]
     print("\n".join(lines))
-    if args.json:
-        with open(args.json, "w", encoding="utf-8") as handle:
-            json.dump(report, handle, indent=2)
-            handle.write("\n")
-        print(f"JSON written to {args.json}")
+    write_json(report, args.json)
 
 
 if __name__ == "__main__":
