@@ -22,6 +22,7 @@ from engine.errors import KinematicsError
 from engine.geometry import N_WHEELS, Geometry
 from engine.kinematics import angles_for_joints, forward, inverse
 from engine.rotations import place, rotation_matrices
+from engine.workspace import check
 
 FloatArray = npt.NDArray[np.float64]
 Method = Literal["two-stage", "direct"]
@@ -188,8 +189,6 @@ def validation_poses(
     """``count`` random poses, uniform in the thesis grid's box, that the exact IK reaches in
     range (``"reachable"``), or that pass all five workspace tests (``"feasible"``: the thesis's
     own choice in 4.4, which drew from its feasible configurations)."""
-    from engine.workspace import check  # the workspace builds on the kinematics, not the reverse
-
     rng = np.random.default_rng(seed)
     half = np.array([FIT_GRID_XY_MM, FIT_GRID_XY_MM, FIT_GRID_Z_MM, *(3 * [np.pi / 4])])
     found: list[FloatArray] = []

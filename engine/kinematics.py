@@ -54,7 +54,7 @@ class FKResult:
     """Newton steps taken by the slowest pose of the batch."""
 
 
-def _check_rows(
+def checked_rows(
     name: str, values: object, low: float | None = None, high: float | None = None
 ) -> FloatArray:
     """Return ``values`` as a float64 (N, 6) array, or raise naming the row and the value."""
@@ -88,7 +88,7 @@ def inverse(geometry: Geometry, poses: FloatArray) -> IKResult:
     A wheel is unreachable where k² > a² + b² (the sphere misses the circle) or where θ falls
     outside the wheel range; it then gets NaN.
     """
-    poses = _check_rows("poses", poses)
+    poses = checked_rows("poses", poses)
     n = poses.shape[0]
     angles = np.empty((n, N_WHEELS))
     reachable = np.empty((n, N_WHEELS), dtype=bool)
@@ -163,7 +163,7 @@ def jacobian(geometry: Geometry, poses: FloatArray) -> FloatArray:
     Differentiating |T − P(θ)|² = L²: n·(dT − P′ dθ) = 0 with n = T − P, so
     dθ = n·dT / n·P′, and dT = dp + ω × (R·J) with ω = E·d(rpy).
     """
-    poses = _check_rows("poses", poses)
+    poses = checked_rows("poses", poses)
     angles = inverse(geometry, poses).angles
     return _jacobian_at(geometry, poses, angles)
 
@@ -195,12 +195,12 @@ def forward(geometry: Geometry, angles: FloatArray, initial: FloatArray | None =
     in the wheel range.
     """
     low, high = geometry.wheel_limits
-    angles = _check_rows("angles", angles, low, high)
+    angles = checked_rows("angles", angles, low, high)
     n = angles.shape[0]
     if initial is None:
         poses = _start_from_home(geometry, angles)
     else:
-        poses = _check_rows("initial", initial).copy()
+        poses = checked_rows("initial", initial).copy()
         if poses.shape[0] != n:
             raise KinematicsError(
                 f"initial must have one pose per row of angles ({n}), got {poses.shape[0]}"

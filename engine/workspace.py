@@ -15,7 +15,7 @@ import numpy as np
 import numpy.typing as npt
 
 from engine.geometry import N_WHEELS, Geometry
-from engine.kinematics import _check_rows
+from engine.kinematics import checked_rows
 from engine.rotations import rotation_entries
 
 FloatArray = npt.NDArray[np.float64]
@@ -74,7 +74,7 @@ class Check:
 
 def check(geometry: Geometry, poses: FloatArray) -> Check:
     """Run the five tests of thesis 5.1 on poses (N, 6) [x, y, z mm, roll, pitch, yaw rad]."""
-    poses = _check_rows("poses", poses)
+    poses = checked_rows("poses", poses)
     n = poses.shape[0]
     margins = np.empty((n, len(MARGIN_COLUMNS)))
     # Far outside the workspace some intermediate values overflow or divide by zero; every
