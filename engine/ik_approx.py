@@ -87,24 +87,36 @@ def fit_grid() -> FloatArray:
     return np.column_stack([X.ravel(), Y.ravel(), Z.ravel()])
 
 
-def fit(geometry: Geometry, method: Method = "two-stage") -> IKApprox:
-    """Fit eq. (4.6) to the exact IK on the thesis's joint grid, for each wheel.
+DIRECT_FIT_POSES = 20_000
+"""Feasible poses whose ring joints the direct fit is fitted to."""
+DIRECT_FIT_SEED = 1
+"""Their seed: the validation draws with seed 0, so the two samples are independent."""
 
-    ``"two-stage"`` is the thesis's procedure (4.3): a quadratic surface (4.5) per z-plane by
-    least squares, then a quartic in z through each surface coefficient. ``"direct"`` fits the
-    same 30 terms to all grid points at once, which minimises the error the firmware sees.
-    Grid points the wheel cannot reach are left out, as in the thesis's figure 4.3.
+
+def fit(geometry: Geometry, method: Method = "two-stage") -> IKApprox:
+    """Fit eq. (4.6) to the exact IK, for each wheel.
+
+    ``"two-stage"`` is the thesis's procedure (4.3) on its 15 × 15 × 15 joint grid: a quadratic
+    surface (4.5) per z-plane by least squares, then a quartic in z through each surface
+    coefficient; grid points the wheel cannot reach are left out, as in the thesis's figure 4.3.
+    ``"direct"`` fits the same 30 terms in one least-squares problem to where the robot works:
+    the ring joints of `DIRECT_FIT_POSES` random feasible poses (those that pass the workspace
+    check). The grid gives the corners of the box, where no feasible pose goes, as much weight as
+    the middle; the feasible poses weigh each joint position by how much of the workspace uses it.
     """
     if method not in ("two-stage", "direct"):
         raise KinematicsError(f"method must be 'two-stage' or 'direct', got {method!r}")
     home = geometry.ring_points(np.zeros((1, 6)))[0]
-    grid = fit_grid()
-    joints = home[None, :, :] + grid[:, None, :]  # every wheel's joint moved by the same offset
-    exact = angles_for_joints(geometry, joints)
+    if method == "direct":
+        poses = validation_poses(geometry, DIRECT_FIT_POSES, DIRECT_FIT_SEED, "feasible")
+        offsets = geometry.ring_points(poses) - home  # (M, 6, 3)
+    else:
+        offsets = np.repeat(fit_grid()[:, None, :], N_WHEELS, axis=1)  # every joint moved alike
+    exact = angles_for_joints(geometry, home + offsets)
     coefficients = np.empty((N_WHEELS, 5 * len(_SURFACE_TERMS)))
     for wheel in range(N_WHEELS):
         ok = exact.reachable[:, wheel]
-        x, y, z = grid[ok, 0], grid[ok, 1], grid[ok, 2]
+        x, y, z = offsets[ok, wheel, 0], offsets[ok, wheel, 1], offsets[ok, wheel, 2]
         theta = exact.angles[ok, wheel]
         if method == "direct":
             coefficients[wheel] = np.linalg.lstsq(_features(x, y, z), theta, rcond=None)[0]

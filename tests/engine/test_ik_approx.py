@@ -53,15 +53,44 @@ def test_the_model_is_equation_4_6(fits: dict[str, ik_approx.IKApprox]) -> None:
         np.testing.assert_allclose(ours[:, wheel], theta, rtol=1e-12, atol=1e-12)
 
 
-def test_direct_fit_is_the_least_squares_optimum_on_the_grid(
+def test_direct_fit_is_the_least_squares_optimum_on_its_poses(
     geometry: Geometry, fits: dict[str, ik_approx.IKApprox]
 ) -> None:
+    # The direct fit minimises the squared angle error over the joints of its feasible poses:
+    # no other coefficients, the two-stage fit's included, do better there.
+    poses = ik_approx.validation_poses(
+        geometry, ik_approx.DIRECT_FIT_POSES, ik_approx.DIRECT_FIT_SEED, "feasible"
+    )
+    joints = geometry.ring_points(poses)
+    exact = angles_for_joints(geometry, joints)
+    assert exact.reachable.all()
+    sse = {
+        m: ((a.angles_from_joints(joints) - exact.angles) ** 2).sum(axis=0) for m, a in fits.items()
+    }
+    assert np.all(sse["direct"] <= sse["two-stage"])
+    nudged = fits["direct"].coefficients + np.random.default_rng(0).normal(0, 1e-9, (6, 30))
+    moved = ik_approx.IKApprox(
+        nudged,
+        *[
+            getattr(fits["direct"], f)
+            for f in ("joint_home", "ring_joints", "method", "fingerprint")
+        ],
+    )
+    assert np.all(
+        ((moved.angles_from_joints(joints) - exact.angles) ** 2).sum(axis=0)
+        >= sse["direct"] * (1 - 1e-12)
+    )
+
+
+def test_two_stage_fit_uses_the_thesis_grid(
+    geometry: Geometry, fits: dict[str, ik_approx.IKApprox]
+) -> None:
+    # Its planes are the 15 z-levels of the grid: on the reachable grid points it follows the
+    # exact IK closely near home, where θ is gentle.
     joints, exact, reachable = _grid_exact(geometry)
-    sse = {}
-    for method, approx in fits.items():
-        residual = np.where(reachable, approx.angles_from_joints(joints) - exact, 0.0)
-        sse[method] = (residual**2).sum(axis=0)
-    assert np.all(sse["direct"] <= sse["two-stage"] * (1 + 1e-9))
+    near = np.all(np.abs(joints - joints[len(joints) // 2]) <= [1.2, 1.2, 1.8], axis=(1, 2))
+    error = np.abs(fits["two-stage"].angles_from_joints(joints[near]) - exact[near])
+    assert error.max() < 0.05
 
 
 def test_both_fits_recover_a_polynomial_of_the_model_exactly() -> None:

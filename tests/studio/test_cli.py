@@ -143,7 +143,8 @@ def test_validate_reports_beside_the_thesis() -> None:
         ("feasible", "direct"),
     ]
     assert all(f["poses"] == 200 for f in data["fits"])
-    # On the thesis's population the direct fit lands every pose, 95 % of them within 1.5 mm.
+    # On the thesis's population the direct fit lands every pose and beats the thesis's 4.4.
     direct_feasible = data["fits"][3]
     assert direct_feasible["out_of_range"] == direct_feasible["unconverged"] == 0
-    assert direct_feasible["p95_position_mm"] < 1.5
+    assert direct_feasible["p95_position_mm"] < 1.0
+    assert direct_feasible["p95_rotation_deg"] < 1.4
