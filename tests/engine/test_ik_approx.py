@@ -89,6 +89,7 @@ def test_two_stage_fit_uses_the_thesis_grid(
     # exact IK closely near home, where θ is gentle.
     joints, exact, reachable = _grid_exact(geometry)
     near = np.all(np.abs(joints - joints[len(joints) // 2]) <= [1.2, 1.2, 1.8], axis=(1, 2))
+    assert reachable[near].all()
     error = np.abs(fits["two-stage"].angles_from_joints(joints[near]) - exact[near])
     assert error.max() < 0.05
 
