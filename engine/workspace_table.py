@@ -368,8 +368,8 @@ class WorkspaceTable:
             with np.load(io.BytesIO(data), allow_pickle=False) as archive:
                 arrays = {name: archive[name] for name in archive.files}
         # Damaged bytes reach zipfile's and numpy's readers, which raise a dozen types for them
-        # (BadZipFile, zlib.error, NotImplementedError for a garbled method, TokenError for a
-        # garbled header, ...): all mean the same here.
+        # (BadZipFile, zlib.error, an unsupported-method error for a garbled method, TokenError
+        # for a garbled header, ...): all mean the same here.
         except Exception as exc:
             raise WorkspaceError(f"not a workspace table archive ({exc}): rebuild it") from exc
         fmt = str(arrays["format"]) if "format" in arrays else None
