@@ -238,7 +238,9 @@ def forward(geometry: Geometry, angles: FloatArray, initial: FloatArray | None =
             )
         if done.all() or iterations == FK_MAX_ITERATIONS:
             break
-        if done.any():
+        # Dropping the converged rows copies every array: worth it once a fifth are done. Until
+        # then they ride along, taking Newton steps of rounding size, and are re-marked each time.
+        if done.mean() > 0.2:
             keep = ~done
             active, p, residual = active[keep], p[keep], residual[keep]
             Px, Py, Pz = Px[keep], Py[keep], Pz[keep]
