@@ -24,6 +24,7 @@ studio: $(STAMP)
 	@echo "  $(BIN)/ixi-studio ik 3 3 3 5 5 5 --deg"
 	@echo "  $(BIN)/ixi-studio fk 0.1 0.1 0.1 0.1 0.1 0.1"
 	@echo "  $(BIN)/ixi-studio ik validate"
+	@echo "  $(BIN)/ixi-studio workspace report --plot workspace-plots"
 
 ## test: lint, format check, type check and the test suite.
 test: lint typecheck pytest
