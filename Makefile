@@ -42,6 +42,7 @@ pytest: $(STAMP)
 ## bench: the speed figures of docs/performance.md.
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_kinematics.py
+	$(BIN)/python benchmarks/bench_workspace.py
 
 ## figures: redraw the figures of docs/.
 figures: $(STAMP)
