@@ -1,0 +1,37 @@
+"""What the `ixi-studio` commands share: the one-line error, the robot profile, JSON output."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import click
+
+from engine import Geometry
+
+
+class CliError(Exception):
+    """A problem with the command line's input, reported on one line with exit status 2."""
+
+
+def geometry_of(ctx: click.Context) -> Geometry:
+    profile: Path | None = ctx.find_root().params.get("profile")
+    return Geometry.default() if profile is None else Geometry.from_toml(profile)
+
+
+def six_numbers(values: tuple[str, ...], what: str) -> list[float]:
+    """Six floats from the command line (negative numbers arrive as unknown options)."""
+    if len(values) != 6:
+        raise CliError(f"expected 6 numbers ({what}), got {len(values)}")
+    out = []
+    for i, text in enumerate(values):
+        try:
+            out.append(float(text))
+        except ValueError:
+            raise CliError(f"argument {i + 1} = {text!r} is not a number ({what})") from None
+    return out
+
+
+def emit_json(data: dict[str, Any]) -> None:
+    click.echo(json.dumps(data, allow_nan=False))
