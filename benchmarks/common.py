@@ -6,7 +6,6 @@ Each benchmark sets the BLAS/OpenMP thread variables itself, before it imports n
 from __future__ import annotations
 
 import json
-import math
 import os
 import platform
 import statistics
@@ -16,8 +15,10 @@ from typing import Any
 
 import numpy as np
 
+from engine.workspace_table import THESIS_GRID
+
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-BOX = np.array([8.0, 8.0, 12.0, math.pi / 4, math.pi / 4, math.pi / 4])
+BOX = np.array(THESIS_GRID.highs)
 """Half-widths of the thesis's pose box: x, y ±8 mm, z ±12 mm, roll/pitch/yaw ±π/4 rad."""
 
 

@@ -23,6 +23,7 @@ from engine.geometry import N_WHEELS, Geometry
 from engine.kinematics import angles_for_joints, forward, inverse
 from engine.rotations import place, rotation_matrices
 from engine.workspace import check
+from engine.workspace_table import THESIS_GRID
 
 FloatArray = npt.NDArray[np.float64]
 Method = Literal["two-stage", "direct"]
@@ -202,7 +203,7 @@ def validation_poses(
     range (``"reachable"``), or that pass all five workspace tests (``"feasible"``: the thesis's
     own choice in 4.4, which drew from its feasible configurations)."""
     rng = np.random.default_rng(seed)
-    half = np.array([FIT_GRID_XY_MM, FIT_GRID_XY_MM, FIT_GRID_Z_MM, *(3 * [np.pi / 4])])
+    half = np.array(THESIS_GRID.highs)
     found: list[FloatArray] = []
     total = 0
     while total < count:

@@ -14,7 +14,7 @@ import numpy.typing as npt
 
 from engine.errors import KinematicsError
 from engine.geometry import N_WHEELS, Geometry
-from engine.rotations import angular_velocity_map, place, rotation_entries, rotation_matrices
+from engine.rotations import angular_velocity_map, place, rotation_entries
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -100,29 +100,49 @@ def inverse(geometry: Geometry, poses: FloatArray) -> IKResult:
     return IKResult(angles=angles, reachable=reachable)
 
 
+def rotated_joints(
+    geometry: Geometry, R: tuple[FloatArray, ...]
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """q = R·J, the ring joints turned but not moved, per component (N, 6), from the nine
+    (N, 1) entries of `rotation_entries`: no (N, 6, 3) temporaries."""
+    R00, R01, R02, R10, R11, R12, R20, R21, R22 = R
+    Jx, Jy, Jz = geometry.ring_joints.T
+    return (
+        R00 * Jx + R01 * Jy + R02 * Jz,
+        R10 * Jx + R11 * Jy + R12 * Jz,
+        R20 * Jx + R21 * Jy + R22 * Jz,
+    )
+
+
+def wheel_equation(
+    geometry: Geometry, dx: FloatArray, dy: FloatArray, dz: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """a, b, k of a·cos θ + b·sin θ = k (thesis eq. 4.4 rewritten), from d = T − B (N, 6)."""
+    C, U, r = geometry.crank_dirs, geometry.crank_ups, geometry.wheel_radius
+    a = dx * (2 * r * C[:, 0]) + dy * (2 * r * C[:, 1]) + dz * (2 * r * C[:, 2])
+    b = dx * (2 * r * U[:, 0]) + dy * (2 * r * U[:, 1]) + dz * (2 * r * U[:, 2])
+    k = dx * dx + dy * dy + dz * dz + (r * r - geometry.link_lengths**2)
+    return a, b, k
+
+
 def _half_angle_tangents(geometry: Geometry, poses: FloatArray) -> tuple[FloatArray, BoolArray]:
     """tan(θ/2) of the home branch (N, 6) and whether the sphere meets the circle (N, 6)."""
-    R = rotation_matrices(poses[:, 3:])
-    J, B = geometry.ring_joints, geometry.wheel_centers
-    # d = R·J + p − B, one component at a time: (N, 6) arrays, no (N, 6, 3) temporaries.
-    d = [
-        R[:, i, 0:1] * J[:, 0]
-        + R[:, i, 1:2] * J[:, 1]
-        + R[:, i, 2:3] * J[:, 2]
-        + (poses[:, i : i + 1] - B[:, i])
-        for i in range(3)
-    ]
-    return _tangents_from_offsets(geometry, d[0], d[1], d[2])
+    qx, qy, qz = rotated_joints(geometry, rotation_entries(poses[:, 3:]))
+    B = geometry.wheel_centers
+    # d = R·J + p − B
+    return _tangents_from_offsets(
+        geometry,
+        qx + (poses[:, 0:1] - B[:, 0]),
+        qy + (poses[:, 1:2] - B[:, 1]),
+        qz + (poses[:, 2:3] - B[:, 2]),
+    )
 
 
 def _tangents_from_offsets(
     geometry: Geometry, dx: FloatArray, dy: FloatArray, dz: FloatArray
 ) -> tuple[FloatArray, BoolArray]:
     """tan(θ/2) and the intersection test from d = T − B, given per component as (N, 6)."""
-    C, U, r = geometry.crank_dirs, geometry.crank_ups, geometry.wheel_radius
-    a = dx * (2 * r * C[:, 0]) + dy * (2 * r * C[:, 1]) + dz * (2 * r * C[:, 2])
-    b = dx * (2 * r * U[:, 0]) + dy * (2 * r * U[:, 1]) + dz * (2 * r * U[:, 2])
-    k = dx * dx + dy * dy + dz * dz + (r * r - geometry.link_lengths**2)
+    a, b, k = wheel_equation(geometry, dx, dy, dz)
     disc = a * a + b * b - k * k
     ok = disc >= 0.0
     s = np.sqrt(np.maximum(disc, 0.0))
@@ -209,7 +229,6 @@ def forward(geometry: Geometry, angles: FloatArray, initial: FloatArray | None =
     # about twice as fast as (n, 6, 3) stacks with their 3-long inner axis.
     crank = geometry.crank_points(angles)
     Px, Py, Pz = crank[..., 0], crank[..., 1], crank[..., 2]
-    Jx, Jy, Jz = geometry.ring_joints.T
     L2 = geometry.link_lengths**2
     active = np.arange(n)
     converged = np.zeros(n, dtype=bool)
@@ -217,11 +236,9 @@ def forward(geometry: Geometry, angles: FloatArray, initial: FloatArray | None =
     while active.size:
         p = poses[active]
         # q = R·J (thesis eq. 4.8), R = Rz(yaw) Ry(pitch) Rx(roll).
-        R00, R01, R02, R10, R11, R12, R20, R21, R22 = rotation_entries(p[:, 3:])
-        qx = R00 * Jx + R01 * Jy + R02 * Jz
-        qy = R10 * Jx + R11 * Jy + R12 * Jz
-        qz = R20 * Jx + R21 * Jy + R22 * Jz
-        cp_cy, cp_sy, sp, cy, sy = R00, R10, -R20, np.cos(p[:, 5:6]), np.sin(p[:, 5:6])
+        R = rotation_entries(p[:, 3:])
+        qx, qy, qz = rotated_joints(geometry, R)
+        cp_cy, cp_sy, sp, cy, sy = R[0], R[3], -R[6], np.cos(p[:, 5:6]), np.sin(p[:, 5:6])
         # The rod is n = q + e with e = p − P, the crank point seen from the ring's centre.
         ex, ey, ez = p[:, 0:1] - Px, p[:, 1:2] - Py, p[:, 2:3] - Pz
         nx, ny, nz = qx + ex, qy + ey, qz + ez

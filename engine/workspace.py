@@ -15,7 +15,7 @@ import numpy as np
 import numpy.typing as npt
 
 from engine.geometry import N_WHEELS, Geometry
-from engine.kinematics import checked_rows
+from engine.kinematics import checked_rows, rotated_joints, wheel_equation
 from engine.rotations import rotation_entries
 
 FloatArray = npt.NDArray[np.float64]
@@ -100,23 +100,17 @@ def check(geometry: Geometry, poses: FloatArray) -> Check:
 def _margins(g: Geometry, p: FloatArray) -> FloatArray:
     """The five margins (n, 5) of one chunk of poses, structure-of-arrays throughout."""
     R = rotation_entries(p[:, 3:])
-    R00, R01, R02, R10, R11, R12, R20, R21, R22 = R
     x, y, z = p[:, 0:1], p[:, 1:2], p[:, 2:3]
 
     out = np.empty((p.shape[0], len(MARGIN_COLUMNS)))
-    out[:, 0] = _support_margin(g, R02, R12, R20, R21, R22, z)
+    out[:, 0] = _support_margin(g, R[6], R[7], R[8], z)
     out[:, 1] = _tube_margin(g, R, x, y, z)
 
     # Ring joints T, and d = T − B for the closed-form IK (as in engine.kinematics.inverse).
-    J, B = g.ring_joints, g.wheel_centers
-    Tx = R00 * J[:, 0] + R01 * J[:, 1] + R02 * J[:, 2] + x
-    Ty = R10 * J[:, 0] + R11 * J[:, 1] + R12 * J[:, 2] + y
-    Tz = R20 * J[:, 0] + R21 * J[:, 1] + R22 * J[:, 2] + z
-    dx, dy, dz = Tx - B[:, 0], Ty - B[:, 1], Tz - B[:, 2]
-    C, U, r = g.crank_dirs, g.crank_ups, g.wheel_radius
-    a = dx * (2 * r * C[:, 0]) + dy * (2 * r * C[:, 1]) + dz * (2 * r * C[:, 2])
-    b = dx * (2 * r * U[:, 0]) + dy * (2 * r * U[:, 1]) + dz * (2 * r * U[:, 2])
-    k = dx * dx + dy * dy + dz * dz + (r * r - g.link_lengths**2)
+    qx, qy, qz = rotated_joints(g, R)
+    Tx, Ty, Tz = qx + x, qy + y, qz + z
+    B, C, U, r = g.wheel_centers, g.crank_dirs, g.crank_ups, g.wheel_radius
+    a, b, k = wheel_equation(g, Tx - B[:, 0], Ty - B[:, 1], Tz - B[:, 2])
     disc = a * a + b * b - k * k
     with np.errstate(divide="ignore", invalid="ignore"):
         # Where the sphere misses the circle (disc < 0) this continues the root through the
@@ -142,13 +136,7 @@ def _margins(g: Geometry, p: FloatArray) -> FloatArray:
 
 
 def _support_margin(
-    g: Geometry,
-    R02: FloatArray,
-    R12: FloatArray,
-    R20: FloatArray,
-    R21: FloatArray,
-    R22: FloatArray,
-    z: FloatArray,
+    g: Geometry, R20: FloatArray, R21: FloatArray, R22: FloatArray, z: FloatArray
 ) -> FloatArray:
     """Clearance (n,) of the holes' bottom edges above the bottom support's face and of their top
     edges below the top stop, mm. Both supports are planes (their faces), so the test is exact:

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from engine import Geometry, forward, ik_approx, inverse, jacobian
+from engine import THESIS_GRID, Geometry, forward, ik_approx, inverse, jacobian
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -20,7 +20,7 @@ THESIS_EXAMPLE_POSE = np.array([[3.0, 3.0, 3.0, math.pi / 36, math.pi / 36, math
 """Thesis 4.3, figure 4.6: [3, 3, 3] mm and [π/36, π/36, π/36] rad."""
 THESIS_EXAMPLE_ANGLES = [0.31, 0.17, 0.33, 0.43, 0.19, -0.038]
 """Thesis eq. (4.9): the thesis robot's wheel angles for that pose, rad."""
-BOX_HALF = np.array([8.0, 8.0, 12.0, math.pi / 4, math.pi / 4, math.pi / 4])
+BOX_HALF = np.array(THESIS_GRID.highs)
 
 
 def _scaled_condition(g: Geometry, poses: FloatArray) -> FloatArray:

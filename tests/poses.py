@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from engine import Geometry, inverse
+from engine import THESIS_GRID, Geometry, inverse
 
-BOX_HALF = np.array([8.0, 8.0, 12.0, np.pi / 4, np.pi / 4, np.pi / 4])
+BOX_HALF = np.array(THESIS_GRID.highs)
 """Half-widths of the thesis grid's box: x, y ±8 mm, z ±12 mm, roll/pitch/yaw ±π/4."""
 
 
