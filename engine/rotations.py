@@ -11,28 +11,15 @@ FloatArray = npt.NDArray[np.float64]
 def rotation_matrices(rpy_rad: FloatArray) -> FloatArray:
     """R = Rz(yaw) Ry(pitch) Rx(roll) for each row of ``rpy_rad`` (N, 3); returns (N, 3, 3).
 
-    Written out entry by entry as in the thesis's H_trans (4.8): it is several times faster
-    than composing three stacked matrices, and the test suite checks it against scipy.
+    Entry by entry as in the thesis's H_trans (4.8), from `rotation_entries`: several times
+    faster than composing three stacked matrices; the test suite checks it against scipy.
     """
-    roll, pitch, yaw = rpy_rad[:, 0], rpy_rad[:, 1], rpy_rad[:, 2]
-    cr, sr = np.cos(roll), np.sin(roll)
-    cp, sp = np.cos(pitch), np.sin(pitch)
-    cy, sy = np.cos(yaw), np.sin(yaw)
-    R = np.empty((rpy_rad.shape[0], 3, 3))
-    R[:, 0, 0] = cp * cy
-    R[:, 0, 1] = sr * sp * cy - cr * sy
-    R[:, 0, 2] = cr * sp * cy + sr * sy
-    R[:, 1, 0] = cp * sy
-    R[:, 1, 1] = sr * sp * sy + cr * cy
-    R[:, 1, 2] = cr * sp * sy - sr * cy
-    R[:, 2, 0] = -sp
-    R[:, 2, 1] = sr * cp
-    R[:, 2, 2] = cr * cp
+    R: FloatArray = np.concatenate(rotation_entries(rpy_rad), axis=1).reshape(-1, 3, 3)
     return R
 
 
 def rotation_entries(rpy_rad: FloatArray) -> tuple[FloatArray, ...]:
-    """The nine entries R00, R01, R02, R10, …, R22 of `rotation_matrices`, each (N, 1).
+    """The nine entries R00, R01, R02, R10, …, R22 of R = Rz(yaw) Ry(pitch) Rx(roll), each (N, 1).
 
     Columns broadcast against per-wheel constants of shape (6,), so that hot loops work on
     (N, 6) arrays per component, which numpy runs faster than (N, 6, 3) stacks.
