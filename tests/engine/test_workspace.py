@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from engine import Geometry, KinematicsError, inverse
+from engine.kinematics import wheel_equation
 from engine.rotations import rotation_matrices
 from engine.workspace import MARGIN_COLUMNS, SUPPORT_TESTS, Test, check, joint_frames
 from engine.workspace_table import THESIS_GRID, WorkspaceTable
@@ -203,6 +204,41 @@ def test_link_angles_rebuild_the_rod_direction(geometry: Geometry) -> None:
     )  # the rotational joint's axis is horizontal
     home = check(geometry, np.zeros((1, 6))).margins[0, 3]
     assert home == pytest.approx(np.pi / 4, abs=1e-12)  # at home only the flex range binds
+
+
+def test_angular_margins_equal_a_per_wheel_reference(geometry: Geometry) -> None:
+    # The check takes one inverse trigonometric call per extreme; this reference takes one per
+    # wheel, from the crank points and ring joints, over poses well inside and well outside.
+    rng = np.random.default_rng(11)
+    poses = rng.uniform(-1.0, 1.0, (3000, 6)) * [9.0, 9.0, 10.0, 0.6, 0.6, 0.8]
+    result = inverse(geometry, poses)
+    poses, theta = poses[result.reachable.all(axis=1)], result.angles[result.reachable.all(axis=1)]
+    R = rotation_matrices(poses[:, 3:])
+    T = np.einsum("nij,kj->nki", R, geometry.ring_joints) + poses[:, None, :3]
+    rod = geometry.crank_points(theta) - T
+    w = np.einsum("nji,nkj->nki", R, rod / np.linalg.norm(rod, axis=2, keepdims=True))
+    W0, C, A = joint_frames(geometry)
+    flex = np.arcsin(np.sum(w * A, axis=2))
+    swing = np.arctan2(np.sum(w * C, axis=2), np.sum(w * W0, axis=2))
+    s, (low, high) = geometry.supports, geometry.wheel_limits
+    link = np.minimum.reduce(
+        [
+            flex - s.flex_limits[0],
+            s.flex_limits[1] - flex,
+            swing - s.ring_angle_limits[0],
+            s.ring_angle_limits[1] - swing,
+        ]
+    ).min(axis=1)
+    margins = check(geometry, poses).margins
+    assert (link < 0).any() and (link > 0).any()
+    np.testing.assert_allclose(margins[:, 3], link, atol=1e-12)
+    # The wheel column also holds the reach: the sine of half the angle between the two
+    # roots of a·cos θ + b·sin θ = k, which falls to 0 where a rod is tangent to its circle.
+    d = T - geometry.wheel_centers
+    a, b, k = wheel_equation(geometry, d[..., 0], d[..., 1], d[..., 2])
+    reach = np.sin(np.arccos(k / np.hypot(a, b)))
+    wheel = np.minimum.reduce([theta - low, high - theta, reach]).min(axis=1)
+    np.testing.assert_allclose(margins[:, 4], wheel, atol=1e-12)
 
 
 def _directions(count: int, seed: int) -> np.ndarray:

@@ -1,0 +1,355 @@
+"""The five margins of thesis 5.1 for one pose at a time, compiled with numba.
+
+`engine.workspace.check` is the public face; this module holds its inner loop. The tests are
+exact geometry on a handful of numbers per wheel, so a compiled loop over poses, with every
+intermediate in registers, runs them several times faster than numpy's whole-array passes
+(about 1,100 element operations per pose, each a trip through memory). docs/workspace.md
+derives each test; the docstrings here say how each is computed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+import numpy.typing as npt
+
+from engine.geometry import N_WHEELS, Geometry
+
+FloatArray = npt.NDArray[np.float64]
+
+N_MARGINS = 5
+"""Margins per pose: support, tubes, covering (mm), link angles, wheel (rad)."""
+
+_SQUARE_LIMIT = 1e6
+"""|tan(θ/2)| is clipped here before the crank point is formed: beyond it θ is π to 1e-6 rad."""
+
+
+@dataclass(frozen=True)
+class KernelGeometry:
+    """The numbers the kernel reads, as contiguous float64 arrays (numba takes no dataclasses)."""
+
+    wheels: FloatArray
+    """(6, 16) per wheel: centre B (3), crank direction c (3), up u (3), ring joint J (3),
+    covering segment start q0 (3), rod length L."""
+    frames: FloatArray
+    """(6, 9) per wheel: the ring joint's frame W0, C, A (see `workspace.joint_frames`)."""
+    holes: FloatArray
+    """(3, 5) per hole: its centre in the ring frame (3), its tube's foot x, y in the base."""
+    coverings: FloatArray
+    """(6, 3) per wheel: the covering segment's direction q1 − q0."""
+    scalars: FloatArray
+    """(13,) wheel radius, wheel limits (2), ring thickness, hole radius, tube radius,
+    bottom z, top z, rod + covering radius, flex limits (2), ring-angle limits (2)."""
+
+    @classmethod
+    def of(cls, g: Geometry, frames: tuple[FloatArray, FloatArray, FloatArray]) -> KernelGeometry:
+        s = g.supports
+        segments = np.repeat(s.covering_segments, 2, axis=0)  # pair k covers wheels 2k, 2k+1
+        wheels = np.column_stack(
+            [
+                g.wheel_centers,
+                g.crank_dirs,
+                g.crank_ups,
+                g.ring_joints,
+                segments[:, 0, :],
+                g.link_lengths,
+            ]
+        )
+        holes = np.column_stack([s.hole_centers, s.tube_centers[:, :2]])
+        low, high = g.wheel_limits
+        scalars = np.array(
+            [
+                g.wheel_radius,
+                low,
+                high,
+                s.ring_thickness,
+                s.hole_radius,
+                s.tube_radius,
+                s.bottom_z,
+                s.top_z,
+                s.rod_radius + s.covering_radius,
+                *s.flex_limits,
+                *s.ring_angle_limits,
+            ]
+        )
+        return cls(
+            wheels=np.ascontiguousarray(wheels, dtype=np.float64),
+            frames=np.ascontiguousarray(np.column_stack(frames), dtype=np.float64),
+            holes=np.ascontiguousarray(holes, dtype=np.float64),
+            coverings=np.ascontiguousarray(segments[:, 1, :] - segments[:, 0, :]),
+            scalars=scalars,
+        )
+
+
+def margins(
+    kg: KernelGeometry, poses: FloatArray, scale: FloatArray
+) -> tuple[FloatArray, npt.NDArray[np.uint8], FloatArray]:
+    """The (N, 5) margins of poses (N, 6), the (N,) bitmask of the negative ones (bit j for
+    column j) and the (N,) least margin on a common scale (column j times ``scale[j]``), as
+    `engine.workspace.Check`. A NaN margin counts as failed."""
+    n = poses.shape[0]
+    out, failed, least = np.empty((n, N_MARGINS)), np.empty(n, np.uint8), np.empty(n)
+    poses = np.ascontiguousarray(poses)
+    _margins(poses, kg.wheels, kg.frames, kg.holes, kg.coverings, kg.scalars, out)
+    _summarise(out, scale, failed, least)
+    return out, failed, least
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _margins(
+    poses: FloatArray,
+    wheels: FloatArray,
+    frames: FloatArray,
+    holes: FloatArray,
+    coverings: FloatArray,
+    scalars: FloatArray,
+    out: FloatArray,
+) -> None:
+    r, low, high = scalars[0], scalars[1], scalars[2]
+    for n in range(poses.shape[0]):
+        x, y, z = poses[n, 0], poses[n, 1], poses[n, 2]
+        cr, sr = math.cos(poses[n, 3]), math.sin(poses[n, 3])
+        cp, sp = math.cos(poses[n, 4]), math.sin(poses[n, 4])
+        cy, sy = math.cos(poses[n, 5]), math.sin(poses[n, 5])
+        # R = Rz(yaw) Ry(pitch) Rx(roll), thesis eq. 4.8, as in engine.rotations.
+        R00, R01, R02 = cp * cy, sr * sp * cy - cr * sy, cr * sp * cy + sr * sy
+        R10, R11, R12 = cp * sy, sr * sp * sy + cr * cy, cr * sp * sy - sr * cy
+        R20, R21, R22 = -sp, sr * cp, cr * cp
+
+        out[n, 0] = _support(holes, scalars, R20, R21, R22, z)
+        out[n, 1] = _tubes(holes, scalars, R00, R01, R02, R10, R11, R12, R20, R21, R22, x, y, z)
+
+        # The angular margins need one inverse trigonometric call per extreme, not per wheel:
+        # θ, the flex-angle and the ring-angle rise monotonically with tan(θ/2), the sine of
+        # the flex-angle and the pseudo-angle of the swing, and their limits are shared.
+        reach = covering = math.inf
+        t_low, t_high = math.inf, -math.inf
+        flex_low, flex_high = math.inf, -math.inf
+        swing_low, swing_high = math.inf, -math.inf
+        low_c = low_w = high_c = high_w = 0.0
+        for i in range(N_WHEELS):
+            w = wheels[i]
+            Jx, Jy, Jz = w[9], w[10], w[11]
+            Tx = R00 * Jx + R01 * Jy + R02 * Jz + x
+            Ty = R10 * Jx + R11 * Jy + R12 * Jz + y
+            Tz = R20 * Jx + R21 * Jy + R22 * Jz + z
+            dx, dy, dz = Tx - w[0], Ty - w[1], Tz - w[2]
+            # a cos θ + b sin θ = k, thesis eq. 4.4 (engine.kinematics.wheel_equation).
+            a = 2.0 * r * (dx * w[3] + dy * w[4] + dz * w[5])
+            b = 2.0 * r * (dx * w[6] + dy * w[7] + dz * w[8])
+            k = dx * dx + dy * dy + dz * dz + (r * r - w[15] * w[15])
+            disc = a * a + b * b - k * k
+            # Where the sphere misses the circle (disc < 0) the root is continued through the
+            # tangency, so that the other tests still see a nearby crank position.
+            t = (k - a) / (b + math.sqrt(max(disc, 0.0)))
+            if math.isnan(t):
+                t = math.inf
+            # Distance from tangency: sin of half the angle between the two roots.
+            reach = min(reach, math.copysign(math.sqrt(abs(disc)), disc) / math.hypot(a, b))
+            t_low, t_high = min(t_low, t), max(t_high, t)
+
+            # The crank point from tan(θ/2): cos θ = (1 − t²)/(1 + t²), sin θ = 2t/(1 + t²).
+            t = min(max(t, -_SQUARE_LIMIT), _SQUARE_LIMIT)
+            inv = 1.0 / (1.0 + t * t)
+            ct, st = (1.0 - t * t) * inv * r, 2.0 * t * inv * r
+            Px = w[0] + ct * w[3] + st * w[6]
+            Py = w[1] + ct * w[4] + st * w[7]
+            Pz = w[2] + ct * w[5] + st * w[8]
+            covering = min(covering, _rod_to_covering(w, coverings[i], Px, Py, Pz, Tx, Ty, Tz))
+
+            # The rod's direction Rᵀ(P − T)/|P − T| in the ring frame, in its joint's frame.
+            bx, by, bz = Px - Tx, Py - Ty, Pz - Tz
+            norm = math.sqrt(bx * bx + by * by + bz * bz)
+            wx = (R00 * bx + R10 * by + R20 * bz) / norm
+            wy = (R01 * bx + R11 * by + R21 * bz) / norm
+            wz = (R02 * bx + R12 * by + R22 * bz) / norm
+            f = frames[i]
+            along_w0 = wx * f[0] + wy * f[1] + wz * f[2]
+            along_c = wx * f[3] + wy * f[4] + wz * f[5]
+            along_a = wx * f[6] + wy * f[7] + wz * f[8]
+            flex_low, flex_high = min(flex_low, along_a), max(flex_high, along_a)
+            swing = _pseudo_angle(along_c, along_w0)
+            if swing < swing_low:
+                swing_low, low_c, low_w = swing, along_c, along_w0
+            if swing > swing_high:
+                swing_high, high_c, high_w = swing, along_c, along_w0
+
+        out[n, 2] = covering - scalars[8]
+        flex_min = math.asin(min(max(flex_low, -1.0), 1.0))
+        flex_max = math.asin(min(max(flex_high, -1.0), 1.0))
+        out[n, 3] = min(
+            flex_min - scalars[9],
+            scalars[10] - flex_max,
+            math.atan2(low_c, low_w) - scalars[11],
+            scalars[12] - math.atan2(high_c, high_w),
+        )
+        out[n, 4] = min(2.0 * math.atan(t_low) - low, high - 2.0 * math.atan(t_high), reach)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _pseudo_angle(y: float, x: float) -> float:
+    """A number in (−2, 2] that rises with atan2(y, x) over (−π, π], without trigonometry."""
+    p = y / (abs(x) + abs(y))
+    if x >= 0.0:
+        return p
+    return 2.0 - p if y >= 0.0 else -2.0 - p
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _summarise(
+    margins: FloatArray, scale: FloatArray, failed: npt.NDArray[np.uint8], least: FloatArray
+) -> None:
+    for n in range(margins.shape[0]):
+        bits = 0
+        low = math.inf
+        for j in range(N_MARGINS):
+            m = margins[n, j]
+            if not m >= 0.0:  # NaN fails too
+                bits |= 1 << j
+            low = min(low, m * scale[j])
+            if math.isnan(m):
+                low = math.nan
+        failed[n] = bits
+        least[n] = low
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _support(
+    holes: FloatArray, scalars: FloatArray, R20: float, R21: float, R22: float, z: float
+) -> float:
+    """Clearance of the holes' bottom edges above the bottom support's face and of their top
+    edges below the top stop, mm. Both supports are planes (their faces), so the test is exact:
+    a circle of radius ρ with unit normal n reaches ρ·√(1 − n_z²) above and below its centre."""
+    half = 0.5 * scalars[3] * R22  # the edges' centres lie ±t/2 along the normal
+    spread = scalars[4] * math.sqrt(max(1.0 - R22 * R22, 0.0))
+    margin = math.inf
+    for h in range(holes.shape[0]):
+        centre_z = R20 * holes[h, 0] + R21 * holes[h, 1] + R22 * holes[h, 2] + z
+        margin = min(margin, centre_z - half - spread - scalars[6])
+        margin = min(margin, scalars[7] - (centre_z + half + spread))
+    return margin
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _tubes(
+    holes: FloatArray,
+    scalars: FloatArray,
+    R00: float,
+    R01: float,
+    R02: float,
+    R10: float,
+    R11: float,
+    R12: float,
+    R20: float,
+    R21: float,
+    R22: float,
+    x: float,
+    y: float,
+    z: float,
+) -> float:
+    """Clearance of each tube inside its hole, mm: the hole radius less the farthest reach of
+    the tube's section from the hole's centre, in the planes of the hole's top and bottom
+    edges (ring frame).
+
+    A vertical tube of radius ρ_t cuts a plane tilted by the ring in an ellipse with semi-axes
+    ρ_t and ρ_t / |v_z| (v = Rᵀẑ, the tube's direction in the ring frame). The tube clears the
+    edge circle exactly when that ellipse lies inside it.
+    """
+    thickness, hole_radius, minor = scalars[3], scalars[4], scalars[5]
+    vx, vy, vz = R20, R21, R22
+    tilt = math.sqrt(vx * vx + vy * vy)
+    qx, qy = (vx / tilt, vy / tilt) if tilt > 1e-12 else (1.0, 0.0)  # the section's major axis
+    major = minor / vz
+    worst = 0.0
+    for h in range(holes.shape[0]):
+        # The tube's foot (gx, gy, 0) in the ring frame: Rᵀ(g − p).
+        ux, uy, uz = holes[h, 3] - x, holes[h, 4] - y, -z
+        ax = R00 * ux + R10 * uy + R20 * uz
+        ay = R01 * ux + R11 * uy + R21 * uz
+        az = R02 * ux + R12 * uy + R22 * uz
+        for side in (-0.5, 0.5):
+            lam = (side * thickness - az) / vz
+            ox, oy = ax + lam * vx - holes[h, 0], ay + lam * vy - holes[h, 1]
+            d_q = ox * qx + oy * qy
+            d_p = oy * qx - ox * qy  # along p = ẑ × q
+            worst = max(worst, _farthest_squared(d_p, d_q, minor, major))
+    return float(hole_radius - math.sqrt(worst))
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _farthest_squared(d_p: float, d_q: float, a: float, b: float) -> float:
+    """max over τ of (d_p + a cos τ)² + (d_q + b sin τ)²: the farthest point of an ellipse
+    (semi-axes a along p, b ≥ a along q, centred at (d_p, d_q)) from the origin, squared.
+
+    Newton's method on τ. Two steps from the offset's direction reach machine precision once
+    the offset is large against the ellipse's flattening (|d| ≥ 8 (b − a), nearly every case:
+    the sections of a tube through a ring tilted by 25° are within 10 % of a circle). Closer to
+    the centre F can have two maxima: there the search also starts from the end of the major
+    axis on the offset's side, and takes six steps from each start.
+    """
+    A, Bq = a * d_p, b * d_q
+    norm = math.sqrt(A * A + Bq * Bq)
+    c, s = (A / norm, Bq / norm) if norm > 0.0 else (0.0, 1.0)
+    if math.hypot(d_p, d_q) >= 8.0 * (b - a):
+        return _farthest_from(d_p, d_q, a, b, c, s, 2)
+    end = -1.0 if d_q < 0.0 else 1.0
+    return max(_farthest_from(d_p, d_q, a, b, c, s, 6), _farthest_from(d_p, d_q, a, b, 0.0, end, 6))
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _farthest_from(
+    d_p: float, d_q: float, a: float, b: float, c: float, s: float, steps: int
+) -> float:
+    """F at the local maximum Newton reaches from (cos τ, sin τ) = (c, s), or at the ends of the
+    major axis if those are larger. τ is carried as the unit vector and turned by
+    (1, δ)/√(1 + δ²) each step: no trigonometric calls."""
+    A, Bq, k = a * d_p, b * d_q, b * b - a * a
+    for _ in range(steps):
+        # F'(τ)/2 and F''(τ)/2 of F(τ) = (d_p + a c)² + (d_q + b s)².
+        first = Bq * c - A * s + k * s * c
+        second = -A * c - Bq * s + k * (c * c - s * s)
+        # Newton towards the maximum where F is concave; else a capped step uphill.
+        delta = -first / second if second < 0.0 else first
+        delta = min(max(delta, -0.5), 0.5)
+        scale = 1.0 / math.sqrt(1.0 + delta * delta)
+        c, s = (c - delta * s) * scale, (s + delta * c) * scale
+    value = (d_p + a * c) ** 2 + (d_q + b * s) ** 2
+    ends = max((d_q + b) ** 2, (d_q - b) ** 2) + d_p * d_p
+    return max(value, ends)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _rod_to_covering(
+    w: FloatArray,
+    d2: FloatArray,
+    Px: float,
+    Py: float,
+    Pz: float,
+    Tx: float,
+    Ty: float,
+    Tz: float,
+) -> float:
+    """The shortest distance between the rod's segment P–T and the covering's segment, mm
+    (Ericson, Real-Time Collision Detection, 5.1.9)."""
+    d1x, d1y, d1z = Tx - Px, Ty - Py, Tz - Pz
+    r0x, r0y, r0z = Px - w[12], Py - w[13], Pz - w[14]
+    a = d1x * d1x + d1y * d1y + d1z * d1z
+    e = d2[0] * d2[0] + d2[1] * d2[1] + d2[2] * d2[2]
+    b = d1x * d2[0] + d1y * d2[1] + d1z * d2[2]
+    c = d1x * r0x + d1y * r0y + d1z * r0z
+    f = r0x * d2[0] + r0y * d2[1] + r0z * d2[2]
+    denom = a * e - b * b
+    sc = min(max((b * f - c * e) / denom, 0.0), 1.0) if denom > 1e-12 * a * e else 0.0
+    tc = (b * sc + f) / e
+    if tc < 0.0:
+        sc = min(max(-c / a, 0.0), 1.0)
+    elif tc > 1.0:
+        sc = min(max((b - c) / a, 0.0), 1.0)
+    tc = min(max(tc, 0.0), 1.0)
+    gx = r0x + d1x * sc - d2[0] * tc
+    gy = r0y + d1y * sc - d2[1] * tc
+    gz = r0z + d1z * sc - d2[2] * tc
+    return math.sqrt(gx * gx + gy * gy + gz * gz)
