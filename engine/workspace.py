@@ -9,6 +9,7 @@ docs/workspace.md draws each test.
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,6 +18,7 @@ import numpy.typing as npt
 from engine import workspace_kernel
 from engine.geometry import N_WHEELS, Geometry
 from engine.kinematics import checked_rows
+from engine.supports import Supports
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -95,3 +97,73 @@ def joint_frames(g: Geometry) -> tuple[FloatArray, FloatArray, FloatArray]:
     axis = np.cross(np.array([0.0, 0.0, 1.0]), w0)
     axis /= np.linalg.norm(axis, axis=1, keepdims=True)
     return w0, np.cross(w0, axis), axis
+
+
+@dataclass(frozen=True)
+class Finding:
+    """One part of the robot that breaks its test at a pose, in words and numbers."""
+
+    test: Test
+    """The test it fails."""
+    part: str
+    """The column of `workspace_kernel.DETAIL_COLUMNS` it comes from, e.g. ``tube2_mm``."""
+    value: float
+    """The part's value: a clearance in mm (negative: the overlap), or an angle in rad."""
+    margin_mm: float
+    """How far it is past its limit on the common scale of `Check.margin` (< 0)."""
+    text: str
+    """What happens, for a person: "support tube 2 leaves its hole in the ring by 0.31 mm"."""
+
+
+def explain(geometry: Geometry, pose: FloatArray) -> tuple[Finding, ...]:
+    """Every part that fails its test at ``pose`` (6,), the worst first; empty if feasible."""
+    pose = checked_rows("pose", np.asarray(pose, dtype=np.float64).reshape(1, -1))
+    kernel_geometry = workspace_kernel.KernelGeometry.of(geometry, joint_frames(geometry))
+    values = workspace_kernel.detail(kernel_geometry, pose)[0]
+    s, length = geometry.supports, float(geometry.link_lengths.mean())
+    findings = []
+    for name, value in zip(workspace_kernel.DETAIL_COLUMNS, values, strict=True):
+        finding = _finding(name, float(value), geometry, s, length)
+        if finding is not None:
+            findings.append(finding)
+    return tuple(sorted(findings, key=lambda f: f.margin_mm))
+
+
+def _finding(name: str, value: float, g: Geometry, s: Supports, length: float) -> Finding | None:
+    """The finding of one detail column, or None where that part passes."""
+    part, _, quantity = name.partition("_")
+    index = int(part[-1])
+    if quantity in ("bottom_mm", "top_mm"):
+        stop = "the bottom support" if quantity == "bottom_mm" else "the top stop"
+        text = f"hole {index} of the ring hits {stop} by {-value:.2f} mm"
+        return _failed(Test.SUPPORT, name, value, value, text)
+    if part.startswith("tube"):
+        text = f"support tube {index} leaves its hole in the ring by {-value:.2f} mm"
+        return _failed(Test.TUBES, name, value, value, text)
+    if quantity == "covering_mm":
+        text = f"rod {index} hits the covering of its wheel axis by {-value:.2f} mm"
+        return _failed(Test.COVERING, name, value, value, text)
+    if quantity == "reach":
+        text = f"rod {index} cannot reach the crank circle of wheel {index}"
+        return _failed(Test.WHEEL, name, value, value * g.wheel_radius, text)
+    angle = {
+        "flex_rad": (Test.LINK_ANGLES, s.flex_limits, length, f"rod {index}'s flex-angle"),
+        "ring_angle_rad": (Test.LINK_ANGLES, s.ring_angle_limits, length,
+                           f"rod {index}'s ring-angle"),
+        "angle_rad": (Test.WHEEL, g.wheel_limits, g.wheel_radius, f"wheel {index}'s angle"),
+    }  # fmt: skip
+    test, (low, high), scale, what = angle[quantity]
+    past = min(value - low, high - value)
+    limit = (
+        f"±{math.degrees(high):.0f}°"
+        if math.isclose(-low, high)
+        else f"[{math.degrees(low):.0f}°, {math.degrees(high):.0f}°]"
+    )
+    text = f"{what} is {math.degrees(value):.1f}°, beyond its limit of {limit}"
+    return _failed(test, name, value, past * scale, text)
+
+
+def _failed(test: Test, part: str, value: float, margin_mm: float, text: str) -> Finding | None:
+    if margin_mm >= 0.0:
+        return None
+    return Finding(test=test, part=part, value=value, margin_mm=margin_mm, text=text)

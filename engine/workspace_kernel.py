@@ -23,6 +23,21 @@ FloatArray = npt.NDArray[np.float64]
 N_MARGINS = 5
 """Margins per pose: support, tubes, covering (mm), link angles, wheel (rad)."""
 
+DETAIL_COLUMNS = (
+    *(f"hole{h}_{face}_mm" for h in range(3) for face in ("bottom", "top")),
+    *(f"tube{h}_mm" for h in range(3)),
+    *(f"rod{i}_covering_mm" for i in range(N_WHEELS)),
+    *(f"rod{i}_flex_rad" for i in range(N_WHEELS)),
+    *(f"rod{i}_ring_angle_rad" for i in range(N_WHEELS)),
+    *(f"wheel{i}_angle_rad" for i in range(N_WHEELS)),
+    *(f"wheel{i}_reach" for i in range(N_WHEELS)),
+)
+"""The columns of `detail`: each part's own clearance (mm, ≥ 0 where it passes: hole edges
+against the bottom support and the top stop, tubes in their holes, rods against their
+coverings), and each rod's and wheel's angles themselves (rad) with the reach (≥ 0 where the
+rod meets its crank circle), so that a failure can name the part, its value and its limit."""
+_SUPPORT, _TUBE, _COVERING, _FLEX, _SWING, _THETA, _REACH = 0, 6, 9, 15, 21, 27, 33
+
 _SQUARE_LIMIT = 1e6
 """|tan(θ/2)| is clipped here before the crank point is formed: beyond it θ is π to 1e-6 rad."""
 
@@ -93,9 +108,20 @@ def margins(
     n = poses.shape[0]
     out, failed, least = np.empty((n, N_MARGINS)), np.empty(n, np.uint8), np.empty(n)
     poses = np.ascontiguousarray(poses)
-    _margins(poses, kg.wheels, kg.frames, kg.holes, kg.coverings, kg.scalars, out)
+    nothing = np.empty((0, len(DETAIL_COLUMNS)))
+    _margins(poses, kg.wheels, kg.frames, kg.holes, kg.coverings, kg.scalars, out, nothing)
     _summarise(out, scale, failed, least)
     return out, failed, least
+
+
+def detail(kg: KernelGeometry, poses: FloatArray) -> FloatArray:
+    """(N, len(DETAIL_COLUMNS)) per-part values of poses (N, 6): what a failure report reads.
+    The same loop as `margins`, writing each part's value as it goes."""
+    n = poses.shape[0]
+    out, parts = np.empty((n, N_MARGINS)), np.empty((n, len(DETAIL_COLUMNS)))
+    poses = np.ascontiguousarray(poses)
+    _margins(poses, kg.wheels, kg.frames, kg.holes, kg.coverings, kg.scalars, out, parts)
+    return parts
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -107,8 +133,10 @@ def _margins(
     coverings: FloatArray,
     scalars: FloatArray,
     out: FloatArray,
+    detail: FloatArray,
 ) -> None:
     r, low, high = scalars[0], scalars[1], scalars[2]
+    want = detail.shape[0] > 0  # the per-part values cost a few stores and 12 calls per pose
     for n in range(poses.shape[0]):
         x, y, z = poses[n, 0], poses[n, 1], poses[n, 2]
         cr, sr = math.cos(poses[n, 3]), math.sin(poses[n, 3])
@@ -119,8 +147,10 @@ def _margins(
         R10, R11, R12 = cp * sy, sr * sp * sy + cr * cy, cr * sp * sy - sr * cy
         R20, R21, R22 = -sp, sr * cp, cr * cp
 
-        out[n, 0] = _support(holes, scalars, R20, R21, R22, z)
-        out[n, 1] = _tubes(holes, scalars, R00, R01, R02, R10, R11, R12, R20, R21, R22, x, y, z)
+        out[n, 0] = _support(holes, scalars, R20, R21, R22, z, detail, n, want)
+        out[n, 1] = _tubes(
+            holes, scalars, R00, R01, R02, R10, R11, R12, R20, R21, R22, x, y, z, detail, n, want
+        )
 
         # The angular margins need one inverse trigonometric call per extreme, not per wheel:
         # θ, the flex-angle and the ring-angle rise monotonically with tan(θ/2), the sine of
@@ -148,8 +178,12 @@ def _margins(
             if math.isnan(t):
                 t = math.inf
             # Distance from tangency: sin of half the angle between the two roots.
-            reach = min(reach, math.copysign(math.sqrt(abs(disc)), disc) / math.hypot(a, b))
+            wheel_reach = math.copysign(math.sqrt(abs(disc)), disc) / math.hypot(a, b)
+            reach = min(reach, wheel_reach)
             t_low, t_high = min(t_low, t), max(t_high, t)
+            if want:
+                detail[n, _THETA + i] = 2.0 * math.atan(t)
+                detail[n, _REACH + i] = wheel_reach
 
             # The crank point from tan(θ/2): cos θ = (1 − t²)/(1 + t²), sin θ = 2t/(1 + t²).
             t = min(max(t, -_SQUARE_LIMIT), _SQUARE_LIMIT)
@@ -158,7 +192,8 @@ def _margins(
             Px = w[0] + ct * w[3] + st * w[6]
             Py = w[1] + ct * w[4] + st * w[7]
             Pz = w[2] + ct * w[5] + st * w[8]
-            covering = min(covering, _rod_to_covering(w, coverings[i], Px, Py, Pz, Tx, Ty, Tz))
+            gap = _rod_to_covering(w, coverings[i], Px, Py, Pz, Tx, Ty, Tz)
+            covering = min(covering, gap)
 
             # The rod's direction Rᵀ(P − T)/|P − T| in the ring frame, in its joint's frame.
             bx, by, bz = Px - Tx, Py - Ty, Pz - Tz
@@ -176,6 +211,10 @@ def _margins(
                 swing_low, low_c, low_w = swing, along_c, along_w0
             if swing > swing_high:
                 swing_high, high_c, high_w = swing, along_c, along_w0
+            if want:
+                detail[n, _COVERING + i] = gap - scalars[8]
+                detail[n, _FLEX + i] = math.asin(min(max(along_a, -1.0), 1.0))
+                detail[n, _SWING + i] = math.atan2(along_c, along_w0)
 
         out[n, 2] = covering - scalars[8]
         flex_min = math.asin(min(max(flex_low, -1.0), 1.0))
@@ -218,7 +257,15 @@ def _summarise(
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def _support(
-    holes: FloatArray, scalars: FloatArray, R20: float, R21: float, R22: float, z: float
+    holes: FloatArray,
+    scalars: FloatArray,
+    R20: float,
+    R21: float,
+    R22: float,
+    z: float,
+    detail: FloatArray,
+    n: int,
+    want: bool,
 ) -> float:
     """Clearance of the holes' bottom edges above the bottom support's face and of their top
     edges below the top stop, mm. Both supports are planes (their faces), so the test is exact:
@@ -228,8 +275,12 @@ def _support(
     margin = math.inf
     for h in range(holes.shape[0]):
         centre_z = R20 * holes[h, 0] + R21 * holes[h, 1] + R22 * holes[h, 2] + z
-        margin = min(margin, centre_z - half - spread - scalars[6])
-        margin = min(margin, scalars[7] - (centre_z + half + spread))
+        bottom = centre_z - half - spread - scalars[6]
+        top = scalars[7] - (centre_z + half + spread)
+        margin = min(margin, bottom, top)
+        if want:
+            detail[n, _SUPPORT + 2 * h] = bottom
+            detail[n, _SUPPORT + 2 * h + 1] = top
     return margin
 
 
@@ -249,6 +300,9 @@ def _tubes(
     x: float,
     y: float,
     z: float,
+    detail: FloatArray,
+    n: int,
+    want: bool,
 ) -> float:
     """Clearance of each tube inside its hole, mm: the hole radius less the farthest reach of
     the tube's section from the hole's centre, in the planes of the hole's top and bottom
@@ -265,6 +319,7 @@ def _tubes(
     major = minor / vz
     worst = 0.0
     for h in range(holes.shape[0]):
+        own = 0.0
         # The tube's foot (gx, gy, 0) in the ring frame: Rᵀ(g − p).
         ux, uy, uz = holes[h, 3] - x, holes[h, 4] - y, -z
         ax = R00 * ux + R10 * uy + R20 * uz
@@ -275,7 +330,10 @@ def _tubes(
             ox, oy = ax + lam * vx - holes[h, 0], ay + lam * vy - holes[h, 1]
             d_q = ox * qx + oy * qy
             d_p = oy * qx - ox * qy  # along p = ẑ × q
-            worst = max(worst, _farthest_squared(d_p, d_q, minor, major))
+            own = max(own, _farthest_squared(d_p, d_q, minor, major))
+        worst = max(worst, own)
+        if want:
+            detail[n, _TUBE + h] = hole_radius - math.sqrt(own)
     return float(hole_radius - math.sqrt(worst))
 
 

@@ -11,7 +11,7 @@ import pytest
 from engine import Geometry, KinematicsError, inverse
 from engine.kinematics import wheel_equation
 from engine.rotations import rotation_matrices
-from engine.workspace import MARGIN_COLUMNS, SUPPORT_TESTS, Test, check, joint_frames
+from engine.workspace import MARGIN_COLUMNS, SUPPORT_TESTS, Test, check, explain, joint_frames
 from engine.workspace_table import THESIS_GRID, WorkspaceTable
 from tests.poses import box_poses
 
@@ -298,3 +298,38 @@ def test_bad_poses_are_refused(geometry: Geometry) -> None:
         check(geometry, np.zeros((2, 3)))
     with pytest.raises(KinematicsError, match=r"poses\[0, 1\] = nan: every value must be finite"):
         check(geometry, np.array([[0.0, np.nan, 0, 0, 0, 0]]))
+
+
+def test_explain_names_the_parts_behind_every_failed_bit(geometry: Geometry) -> None:
+    rng = np.random.default_rng(12)
+    poses = rng.uniform(-1.0, 1.0, (400, 6)) * [9.0, 9.0, 10.0, 0.3, 0.3, 0.5]
+    result = check(geometry, poses)
+    assert 20 < result.feasible.sum() < 380
+    for pose, failed, margin in zip(poses, result.failed, result.margin, strict=True):
+        findings = explain(geometry, pose)
+        bits = 0
+        for finding in findings:
+            bits |= int(finding.test)
+        assert bits == failed
+        if findings:
+            # The worst finding is the check's least margin, on the same scale.
+            assert findings[0].margin_mm == pytest.approx(margin, abs=1e-9)
+            assert all(f.margin_mm < 0 for f in findings)
+
+
+@pytest.mark.parametrize(
+    ("pose", "text"),
+    [
+        (_pose(x=9.0), "support tube 0 leaves its hole in the ring by 1.00 mm"),
+        (_pose(z=10.0), "hole 0 of the ring hits the top stop by 0.50 mm"),
+        (_pose(roll=0.6), "rod 5 cannot reach the crank circle of wheel 5"),
+    ],
+)
+def test_explain_says_what_breaks(geometry: Geometry, pose: np.ndarray, text: str) -> None:
+    assert explain(geometry, pose[0])[0].text == text
+
+
+def test_explain_gives_the_angle_and_its_limit(geometry: Geometry) -> None:
+    texts = [f.text for f in explain(geometry, _pose(roll=0.6)[0])]
+    assert "wheel 5's angle is -107.6°, beyond its limit of ±90°" in texts
+    assert explain(geometry, np.zeros(6)) == ()
