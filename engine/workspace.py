@@ -135,13 +135,13 @@ def _finding(name: str, value: float, g: Geometry, s: Supports, length: float) -
     index = int(part[-1])
     if quantity in ("bottom_mm", "top_mm"):
         stop = "the bottom support" if quantity == "bottom_mm" else "the top stop"
-        text = f"hole {index} of the ring hits {stop} by {-value:.2f} mm"
+        text = f"hole {index} of the ring hits {stop} by {_overlap(value)}"
         return _failed(Test.SUPPORT, name, value, value, text)
     if part.startswith("tube"):
-        text = f"support tube {index} leaves its hole in the ring by {-value:.2f} mm"
+        text = f"support tube {index} leaves its hole in the ring by {_overlap(value)}"
         return _failed(Test.TUBES, name, value, value, text)
     if quantity == "covering_mm":
-        text = f"rod {index} hits the covering of its wheel axis by {-value:.2f} mm"
+        text = f"rod {index} hits the covering of its wheel axis by {_overlap(value)}"
         return _failed(Test.COVERING, name, value, value, text)
     if quantity == "reach":
         text = f"rod {index} cannot reach the crank circle of wheel {index}"
@@ -161,6 +161,12 @@ def _finding(name: str, value: float, g: Geometry, s: Supports, length: float) -
     )
     text = f"{what} is {math.degrees(value):.1f}°, beyond its limit of {limit}"
     return _failed(test, name, value, past * scale, text)
+
+
+def _overlap(clearance_mm: float) -> str:
+    """A negative clearance as the overlap, in µm below 0.01 mm so that it never reads 0."""
+    overlap = -clearance_mm
+    return f"{overlap:.2f} mm" if overlap >= 0.01 else f"{1000 * overlap:.1f} µm"
 
 
 def _failed(test: Test, part: str, value: float, margin_mm: float, text: str) -> Finding | None:

@@ -322,6 +322,7 @@ def test_explain_names_the_parts_behind_every_failed_bit(geometry: Geometry) -> 
     [
         (_pose(x=9.0), "support tube 0 leaves its hole in the ring by 1.00 mm"),
         (_pose(z=10.0), "hole 0 of the ring hits the top stop by 0.50 mm"),
+        (_pose(z=9.504), "hole 0 of the ring hits the top stop by 4.0 µm"),
         (_pose(roll=0.6), "rod 5 cannot reach the crank circle of wheel 5"),
     ],
 )
