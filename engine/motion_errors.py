@@ -1,0 +1,180 @@
+"""The rules of a motion and the errors that name them: keyframe, field, value and limit."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from engine.errors import IxiError
+
+FloatArray = npt.NDArray[np.float64]
+
+MAX_DURATION_S = 600.0
+"""The longest motion, s: ten minutes is far beyond any head gesture."""
+MAX_KEYFRAMES = 10_000
+"""The most keyframes in a motion (one every 60 ms over the longest motion)."""
+MAX_NAME_LENGTH = 64
+"""The longest motion name, characters: names become file names in the library."""
+NAME_PATTERN = r"^[A-Za-z0-9_-]{1,64}$"
+"""What a motion name may be: ASCII letters, digits, '-' and '_', so that it is a safe file name
+on every platform."""
+LOOP_TOLERANCE = 1e-9
+"""A looping motion's last pose must equal its first to this, per component (mm, rad)."""
+POSE_FIELDS = ("x_mm", "y_mm", "z_mm", "roll_deg", "pitch_deg", "yaw_deg")
+"""A keyframe's pose fields in the file, in the order of a pose's columns."""
+KEYFRAME_FIELDS = ("t_s", *POSE_FIELDS, "interpolation")
+"""A keyframe's fields in the file, in the documented order."""
+MOTION_FIELDS = ("format", "name", "description", "loop", "keyframes")
+"""A motion's fields in the file, in the documented order."""
+
+_NAME = re.compile(r"[A-Za-z0-9_-]")
+_IN_FILE_UNITS = np.array([1.0, 1.0, 1.0, 180.0 / math.pi, 180.0 / math.pi, 180.0 / math.pi])
+"""Multiplies a pose's columns into the file's units (mm, deg) for messages."""
+
+
+class MotionError(IxiError):
+    """A motion or a motion file breaks a rule: the message names the keyframe and the field."""
+
+
+def number(value: float) -> str:
+    """A number for messages: 12 significant digits, as the file writes angles."""
+    return f"{value:.12g}"
+
+
+def show_value(value: object) -> str:
+    """A value as the file would show it (JSON), for messages."""
+    if isinstance(value, float):
+        return number(value)
+    try:
+        text = json.dumps(value, ensure_ascii=False)
+    except (TypeError, ValueError):
+        text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def json_type(value: object) -> str:
+    """The JSON name of a value's type, for messages."""
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, int | float):
+        return "a number"
+    if isinstance(value, str):
+        return "a string"
+    if isinstance(value, Mapping):
+        return "an object"
+    if isinstance(value, Sequence):
+        return "a list"
+    return type(value).__name__
+
+
+def time_note(keyframe: Mapping[str, Any]) -> str:
+    """ " at t_s = …" for messages about a keyframe's other fields, where its time is known."""
+    t = keyframe.get("t_s")
+    if isinstance(t, int | float) and not isinstance(t, bool):
+        return f" at t_s = {number(t)}"
+    return ""
+
+
+def check_name(name: object) -> None:
+    """Raise `MotionError` unless ``name`` is a valid motion name (`NAME_PATTERN`)."""
+    why = "names become file names in the library"
+    if not isinstance(name, str):
+        raise MotionError(f"name = {show_value(name)} must be a string")
+    if not name:
+        raise MotionError(
+            f"name is empty: give 1 to {MAX_NAME_LENGTH} letters, digits, '-' or '_' ({why})"
+        )
+    if len(name) > MAX_NAME_LENGTH:
+        raise MotionError(
+            f"name = {show_value(name)} has {len(name)} characters: "
+            f"at most {MAX_NAME_LENGTH} ({why})"
+        )
+    for char in name:
+        if not _NAME.fullmatch(char):
+            raise MotionError(
+                f"name = {show_value(name)} contains {show_value(char)}: "
+                f"use only ASCII letters, digits, '-' and '_' ({why})"
+            )
+
+
+def check_keyframe_count(count: int) -> None:
+    """Raise `MotionError` unless a motion may have ``count`` keyframes (2 to 10,000)."""
+    if count < 2:
+        raise MotionError(
+            f"keyframes: {count} given, at least 2 are needed: a motion is made of the "
+            "segments between keyframes, and a single keyframe makes no segment"
+        )
+    if count > MAX_KEYFRAMES:
+        raise MotionError(f"keyframes: {count:,} given, at most {MAX_KEYFRAMES:,} are allowed")
+
+
+def check_fields(
+    what: str,
+    prefix: str,
+    data: Mapping[str, Any],
+    fields: tuple[str, ...],
+    required: tuple[str, ...] | None = None,
+) -> None:
+    """Raise `MotionError` for a key of ``data`` not in ``fields``, or a missing one of
+    ``required`` (default: all); ``what`` ("a keyframe") and ``prefix`` ("keyframes[2].") go
+    into the message."""
+    for key in data:
+        if key not in fields:
+            raise MotionError(f"{prefix}{key}: unknown field; {what} has only {', '.join(fields)}")
+    for key in fields if required is None else required:
+        if key not in data:
+            raise MotionError(f"{prefix}{key} is missing")
+
+
+def check_times_and_poses(times: FloatArray, poses: FloatArray) -> None:
+    """Raise `MotionError` unless every number is finite and the times (K,) start at 0,
+    increase strictly and end by `MAX_DURATION_S`; poses (K, 6) mm and rad."""
+    bad = ~np.isfinite(times)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise MotionError(f"keyframes[{i}].t_s = {times[i]} is not a finite number")
+    bad_poses = ~np.isfinite(poses)
+    if bad_poses.any():
+        i, j = (int(v) for v in np.argwhere(bad_poses)[0])
+        raise MotionError(
+            f"keyframes[{i}].{POSE_FIELDS[j]} = {poses[i, j]} at t_s = {number(times[i])} "
+            "is not a finite number"
+        )
+    if times[0] != 0.0:
+        raise MotionError(
+            f"keyframes[0].t_s = {number(times[0])}: the first keyframe must be at t_s = 0"
+        )
+    steps = np.diff(times)
+    if (steps <= 0).any():
+        i = int(np.argmax(steps <= 0)) + 1
+        raise MotionError(
+            f"keyframes[{i}].t_s = {number(times[i])} is not after "
+            f"keyframes[{i - 1}].t_s = {number(times[i - 1])}: times must increase strictly"
+        )
+    if times[-1] > MAX_DURATION_S:
+        raise MotionError(
+            f"keyframes[{len(times) - 1}].t_s = {number(times[-1])}: the motion would last "
+            f"{number(times[-1])} s, at most {number(MAX_DURATION_S)} s are allowed"
+        )
+
+
+def check_closed(poses: FloatArray) -> None:
+    """Raise `MotionError` unless the last pose equals the first within `LOOP_TOLERANCE`."""
+    gap = np.abs(poses[-1] - poses[0])
+    if (gap > LOOP_TOLERANCE).any():
+        j = int(np.argmax(gap > LOOP_TOLERANCE))
+        field, last = POSE_FIELDS[j], len(poses) - 1
+        end, start = poses[-1, j] * _IN_FILE_UNITS[j], poses[0, j] * _IN_FILE_UNITS[j]
+        raise MotionError(
+            f"loop is true, but keyframes[{last}].{field} = {number(end)} differs from "
+            f"keyframes[0].{field} = {number(start)}: a looping motion must end where it starts "
+            f"(within {LOOP_TOLERANCE:g} mm or rad) so that playback wraps without a jump"
+        )
