@@ -69,18 +69,26 @@ class Check:
     """(N,) the least margin on a common scale, in mm: angular margins are turned into the
     distance the part's end travels, the rod length for link angles and the crank radius for
     wheel angles. ≥ 0 exactly where feasible."""
+    angles: FloatArray | None = None
+    """(N, 6) the wheel angles of the exact IK, rad, NaN where unreachable or out of range (as
+    `engine.kinematics.inverse`), when asked for with ``check(..., with_angles=True)``."""
 
 
-def check(geometry: Geometry, poses: FloatArray) -> Check:
-    """Run the five tests of thesis 5.1 on poses (N, 6) [x, y, z mm, roll, pitch, yaw rad]."""
+def check(geometry: Geometry, poses: FloatArray, with_angles: bool = False) -> Check:
+    """Run the five tests of thesis 5.1 on poses (N, 6) [x, y, z mm, roll, pitch, yaw rad].
+
+    ``with_angles`` also returns the wheel angles, which the tests find on their way: the
+    editor's path while dragging needs both, for the price of one pass."""
     poses = checked_rows("poses", poses)
     # Far outside the workspace some intermediate values overflow or divide by zero; every
     # margin is still a number there (or NaN, counted as failed).
     lengths = float(geometry.link_lengths.mean())
     scale = np.array([1.0, 1.0, 1.0, lengths, geometry.wheel_radius])
     kernel_geometry = workspace_kernel.KernelGeometry.of(geometry, joint_frames(geometry))
-    margins, failed, margin = workspace_kernel.margins(kernel_geometry, poses, scale)
-    return Check(feasible=failed == 0, failed=failed, margins=margins, margin=margin)
+    margins, failed, margin, angles = workspace_kernel.margins(
+        kernel_geometry, poses, scale, with_angles
+    )
+    return Check(feasible=failed == 0, failed=failed, margins=margins, margin=margin, angles=angles)
 
 
 def joint_frames(g: Geometry) -> tuple[FloatArray, FloatArray, FloatArray]:

@@ -100,18 +100,21 @@ class KernelGeometry:
 
 
 def margins(
-    kg: KernelGeometry, poses: FloatArray, scale: FloatArray
-) -> tuple[FloatArray, npt.NDArray[np.uint8], FloatArray]:
+    kg: KernelGeometry, poses: FloatArray, scale: FloatArray, with_angles: bool = False
+) -> tuple[FloatArray, npt.NDArray[np.uint8], FloatArray, FloatArray | None]:
     """The (N, 5) margins of poses (N, 6), the (N,) bitmask of the negative ones (bit j for
-    column j) and the (N,) least margin on a common scale (column j times ``scale[j]``), as
-    `engine.workspace.Check`. A NaN margin counts as failed."""
+    column j), the (N,) least margin on a common scale (column j times ``scale[j]``), as
+    `engine.workspace.Check`, and if asked the (N, 6) wheel angles of the exact IK (NaN where
+    a rod cannot reach or a wheel is out of range, as `engine.kinematics.inverse`), which the
+    loop finds on its way. A NaN margin counts as failed."""
     n = poses.shape[0]
     out, failed, least = np.empty((n, N_MARGINS)), np.empty(n, np.uint8), np.empty(n)
+    angles = np.empty((n if with_angles else 0, N_WHEELS))
     poses = np.ascontiguousarray(poses)
     nothing = np.empty((0, len(DETAIL_COLUMNS)))
-    _margins(poses, kg.wheels, kg.frames, kg.holes, kg.coverings, kg.scalars, out, nothing)
+    _margins(poses, kg.wheels, kg.frames, kg.holes, kg.coverings, kg.scalars, out, nothing, angles)
     _summarise(out, scale, failed, least)
-    return out, failed, least
+    return out, failed, least, (angles if with_angles else None)
 
 
 def detail(kg: KernelGeometry, poses: FloatArray) -> FloatArray:
@@ -120,7 +123,8 @@ def detail(kg: KernelGeometry, poses: FloatArray) -> FloatArray:
     n = poses.shape[0]
     out, parts = np.empty((n, N_MARGINS)), np.empty((n, len(DETAIL_COLUMNS)))
     poses = np.ascontiguousarray(poses)
-    _margins(poses, kg.wheels, kg.frames, kg.holes, kg.coverings, kg.scalars, out, parts)
+    nothing = np.empty((0, N_WHEELS))
+    _margins(poses, kg.wheels, kg.frames, kg.holes, kg.coverings, kg.scalars, out, parts, nothing)
     return parts
 
 
@@ -134,9 +138,11 @@ def _margins(
     scalars: FloatArray,
     out: FloatArray,
     detail: FloatArray,
+    angles: FloatArray,
 ) -> None:
     r, low, high = scalars[0], scalars[1], scalars[2]
     want = detail.shape[0] > 0  # the per-part values cost a few stores and 12 calls per pose
+    want_angles = angles.shape[0] > 0
     for n in range(poses.shape[0]):
         x, y, z = poses[n, 0], poses[n, 1], poses[n, 2]
         cr, sr = math.cos(poses[n, 3]), math.sin(poses[n, 3])
@@ -184,6 +190,10 @@ def _margins(
             if want:
                 detail[n, _THETA + i] = 2.0 * math.atan(t)
                 detail[n, _REACH + i] = wheel_reach
+            if want_angles:
+                theta = 2.0 * math.atan(t)
+                inside = disc >= 0.0 and low <= theta <= high
+                angles[n, i] = theta if inside else math.nan
 
             # The crank point from tan(θ/2): cos θ = (1 − t²)/(1 + t²), sin θ = 2t/(1 + t²).
             t = min(max(t, -_SQUARE_LIMIT), _SQUARE_LIMIT)

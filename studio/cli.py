@@ -1,4 +1,4 @@
-"""The `ixi-studio` command line: robot info, kinematics, firmware export, the workspace."""
+"""The `ixi-studio` command line: robot info, kinematics, firmware export, workspace, review."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ import numpy as np
 from engine import IxiError, forward, ik_approx, inverse, jacobian
 from engine.ik_export import c_header
 from studio.cli_common import CliError, emit_json, geometry_of, six_numbers
+from studio.cli_review import review_command
 from studio.cli_workspace import workspace
 
 THESIS_P95_POSITION_MM = 1.0
@@ -256,6 +257,7 @@ def fk(ctx: click.Context, angles: tuple[str, ...], deg: bool, as_json: bool) ->
 
 
 cli.add_command(workspace)
+cli.add_command(review_command)
 
 
 def main(argv: list[str] | None = None) -> None:

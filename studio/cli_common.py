@@ -33,5 +33,5 @@ def six_numbers(values: tuple[str, ...], what: str) -> list[float]:
     return out
 
 
-def emit_json(data: dict[str, Any]) -> None:
+def emit_json(data: dict[str, Any] | list[dict[str, Any]]) -> None:
     click.echo(json.dumps(data, allow_nan=False))

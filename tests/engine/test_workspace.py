@@ -334,3 +334,13 @@ def test_explain_gives_the_angle_and_its_limit(geometry: Geometry) -> None:
     texts = [f.text for f in explain(geometry, _pose(roll=0.6)[0])]
     assert "wheel 5's angle is -107.6°, beyond its limit of ±90°" in texts
     assert explain(geometry, np.zeros(6)) == ()
+
+
+def test_check_gives_the_exact_ik_on_its_way(geometry: Geometry) -> None:
+    rng = np.random.default_rng(13)
+    poses = rng.uniform(-1.0, 1.0, (20_000, 6)) * [10.0, 10.0, 13.0, 0.8, 0.8, 0.8]
+    result, ik = check(geometry, poses, with_angles=True), inverse(geometry, poses)
+    assert result.angles is not None and check(geometry, poses).angles is None
+    np.testing.assert_array_equal(np.isnan(result.angles), ~ik.reachable)
+    assert 0.1 < (~ik.reachable).mean() < 0.9
+    np.testing.assert_allclose(result.angles, ik.angles, rtol=0, atol=1e-12)

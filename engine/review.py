@@ -1,0 +1,422 @@
+"""The review of a motion: can every sample be reached, will the motors keep up, how well it tracks.
+
+`review(motion)` runs motion → 500 Hz samples → exact IK → the five workspace tests → the wheel
+loops' simulation → FK of the simulated wheel angles, and sums it up: per-sample feasibility
+with the reason of the first failure, predicted tracking error, saturation, wheel speeds and a
+noise proxy, and a verdict. `retime(motion, review)` stretches the segments that make trouble.
+docs/review.md says what each figure means and where its threshold comes from.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+from scipy import signal
+
+from engine import control
+from engine.geometry import Geometry
+from engine.kinematics import forward
+from engine.motion import CONTROL_RATE_HZ, MAX_DURATION_S, Motion
+from engine.rotations import rotation_matrices
+from engine.workspace import MARGIN_COLUMNS, Check, Test, check, explain
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+SATURATION_WARNING = 0.01
+"""A wheel whose duty saturates in more than this share of the samples earns a warning: the
+thesis saw saturated motors slip, track worse and make noise (7.2)."""
+POSITION_WARNING_MM = 1.0
+"""p95 predicted position error above this earns a warning: the thesis's accuracy budget for
+the polynomial IK (4.4), which it found invisible to a spectator."""
+ROTATION_WARNING_DEG = 1.4
+"""p95 predicted rotation error above this earns a warning (thesis 4.4, as above)."""
+LOW_MARGIN_MM = 0.2
+"""Feasible samples closer than this to the workspace's edge (on `Check.margin`'s scale) are
+flagged for caution: the robot's parts differ from the profile by about this much."""
+NOISE_CUTOFF_HZ = 20.0
+"""The noise proxy is the RMS duty above this frequency: the 80–100 kHz PWM is inaudible, but
+duty changing fast makes the piezo's push change fast, which is what a child hears (7.3, 8.2)."""
+TEST_NAMES = tuple(column.rsplit("_", 1)[0] for column in MARGIN_COLUMNS)
+"""The names of the five tests in `Review.failed_counts`: support, tubes, covering,
+link_angles, wheel."""
+
+
+@dataclass(frozen=True)
+class Review:
+    """What the studio tells an author about a motion before it reaches a robot."""
+
+    name: str
+    sha256: str
+    """SHA-256 of the motion's canonical JSON: an approval holds for exactly this motion."""
+    geometry_fingerprint: str
+    """The robot profile it was reviewed against."""
+    plant: str
+    """The plant model of the simulation (`engine.control.plant`)."""
+    rate_hz: float
+    t_s: FloatArray
+    """(M,) sample times, s."""
+    poses: FloatArray
+    """(M, 6) commanded poses [x, y, z mm, roll, pitch, yaw rad]."""
+    check: Check
+    """The five tests at every sample (feasible, failed bits, margins, margin)."""
+    references: FloatArray
+    """(M, 6) wheel-angle references from the exact IK, rad. Where a sample is unreachable the
+    last reachable reference is held (the first reachable one before it), so that the
+    simulation still runs."""
+    simulation: control.Simulation
+    """The wheel loops on those references: true and measured angles, duty, saturation."""
+    simulated_poses: FloatArray
+    """(M, 6) FK of the simulated wheel angles: where the head would be. NaN where the sample
+    is infeasible or FK does not converge."""
+    position_error_mm: FloatArray
+    """(M,) |simulated − commanded| of the ring centre, mm (NaN where `simulated_poses` is)."""
+    rotation_error_deg: FloatArray
+    """(M,) angle of the rotation from the commanded to the simulated orientation, deg."""
+    wheel_speed_rad_s: FloatArray
+    """(M, 6) the references' rates, rad/s (central differences)."""
+    wheel_acceleration_rad_s2: FloatArray
+    """(M, 6) their rates, rad/s²."""
+    noise_duty_pct: FloatArray
+    """(6,) RMS of each wheel's duty above `NOISE_CUTOFF_HZ`, percent."""
+    warnings: tuple[str, ...] = field(default=())
+    first_infeasible_s: float | None = None
+    reason: str | None = None
+    """In words, the first infeasible sample's worst failure: "t = 1.236 s: support tube 2
+    leaves its hole in the ring by 0.31 mm"; None when every sample is feasible."""
+
+    @property
+    def approved(self) -> bool:
+        """Every sample is feasible. Warnings do not block a motion: they say how it will look."""
+        return bool(self.check.feasible.all())
+
+    @property
+    def samples(self) -> int:
+        return int(self.t_s.shape[0])
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.t_s[-1])
+
+    @property
+    def failed_counts(self) -> dict[str, int]:
+        """Samples failing each test, by name (`TEST_NAMES`)."""
+        failed = self.check.failed
+        return {
+            n: int(np.count_nonzero(failed & int(t))) for n, t in zip(TEST_NAMES, Test, strict=True)
+        }
+
+    @property
+    def caution(self) -> BoolArray:
+        """(M,) feasible samples that deserve a second look: a saturated wheel, or within
+        `LOW_MARGIN_MM` of the workspace's edge. The editor draws them amber."""
+        near = self.check.margin < LOW_MARGIN_MM
+        return self.check.feasible & (near | self.simulation.saturated.any(axis=1))
+
+    @property
+    def saturation_fraction(self) -> FloatArray:
+        """(6,) share of the samples in which each wheel's duty saturates."""
+        fraction: FloatArray = self.simulation.saturated.mean(axis=0)
+        return fraction
+
+    @property
+    def position_error_p95_mm(self) -> float:
+        return _percentile(self.position_error_mm, 95)
+
+    @property
+    def position_error_max_mm(self) -> float:
+        return _percentile(self.position_error_mm, 100)
+
+    @property
+    def rotation_error_p95_deg(self) -> float:
+        return _percentile(self.rotation_error_deg, 95)
+
+    @property
+    def rotation_error_max_deg(self) -> float:
+        return _percentile(self.rotation_error_deg, 100)
+
+    @property
+    def peak_wheel_speed_rad_s(self) -> float:
+        return float(np.abs(self.wheel_speed_rad_s).max())
+
+    @property
+    def peak_wheel_acceleration_rad_s2(self) -> float:
+        return float(np.abs(self.wheel_acceleration_rad_s2).max())
+
+    def summary(self) -> dict[str, object]:
+        """The review as plain JSON types: what `ixi-studio review --json` prints per file and
+        the API returns."""
+        return {
+            "name": self.name,
+            "approved": self.approved,
+            "samples": self.samples,
+            "duration_s": self.duration_s,
+            "first_infeasible_s": self.first_infeasible_s,
+            "reason": self.reason,
+            "failed_counts": self.failed_counts,
+            "pos_err_p95_mm": _finite_or_none(self.position_error_p95_mm),
+            "pos_err_max_mm": _finite_or_none(self.position_error_max_mm),
+            "rot_err_p95_deg": _finite_or_none(self.rotation_error_p95_deg),
+            "rot_err_max_deg": _finite_or_none(self.rotation_error_max_deg),
+            "saturation_fraction": float(self.saturation_fraction.max()),
+            "saturation_fraction_per_wheel": [float(v) for v in self.saturation_fraction],
+            "peak_wheel_speed_rad_s": self.peak_wheel_speed_rad_s,
+            "peak_wheel_acceleration_rad_s2": self.peak_wheel_acceleration_rad_s2,
+            "noise_duty_rms_pct": float(self.noise_duty_pct.max()),
+            "sha256": self.sha256,
+            "geometry_fingerprint": self.geometry_fingerprint,
+            "plant": self.plant,
+            "warnings": list(self.warnings),
+        }
+
+
+def feasibility(
+    motion: Motion, geometry: Geometry | None = None, rate_hz: float = CONTROL_RATE_HZ
+) -> tuple[FloatArray, FloatArray, Check]:
+    """The editor's fast path while dragging: samples (M,), poses (M, 6) and the five tests
+    with the wheel angles (`Check.angles`), no simulation."""
+    geometry = geometry or Geometry.default()
+    t, poses = motion.sample(rate_hz)
+    return t, poses, check(geometry, poses, with_angles=True)
+
+
+def review(
+    motion: Motion,
+    geometry: Geometry | None = None,
+    plant: str = "integrating",
+    timestamping: bool = False,
+    rate_hz: float = CONTROL_RATE_HZ,
+) -> Review:
+    """Review ``motion`` against ``geometry`` (the reference robot if None) with the ``plant``
+    model of `engine.control` (`integrating`, the default, or `identified`)."""
+    geometry = geometry or Geometry.default()
+    t, poses, result = feasibility(motion, geometry, rate_hz)
+    assert result.angles is not None
+    references = _held(result.angles)
+    simulation = control.simulate(
+        references, plant=plant, feedforward=True, timestamping=timestamping, rate_hz=rate_hz
+    )
+    simulated = _simulated_poses(geometry, simulation.angles, poses, result.feasible)
+    position_error = np.linalg.norm(simulated[:, :3] - poses[:, :3], axis=1)
+    rotation_error = _rotation_angle_deg(poses, simulated)
+    speed = np.gradient(references, t, axis=0) if t.size > 1 else np.zeros_like(references)
+    acceleration = np.gradient(speed, t, axis=0) if t.size > 1 else np.zeros_like(speed)
+    noise = _noise(simulation.duty, rate_hz)
+
+    first, reason = None, None
+    if not result.feasible.all():
+        index = int(np.argmin(result.feasible))
+        first = float(t[index])
+        findings = explain(geometry, poses[index])
+        reason = f"t = {first:.3f} s: {findings[0].text}"
+
+    draft = Review(
+        name=motion.name,
+        sha256=motion.sha256(),
+        geometry_fingerprint=geometry.fingerprint(),
+        plant=plant,
+        rate_hz=float(rate_hz),
+        t_s=t,
+        poses=poses,
+        check=result,
+        references=references,
+        simulation=simulation,
+        simulated_poses=simulated,
+        position_error_mm=position_error,
+        rotation_error_deg=rotation_error,
+        wheel_speed_rad_s=speed,
+        wheel_acceleration_rad_s2=acceleration,
+        noise_duty_pct=noise,
+        first_infeasible_s=first,
+        reason=reason,
+    )
+    return _with_warnings(draft)
+
+
+def _held(angles: FloatArray) -> FloatArray:
+    """NaN rows (unreachable samples) replaced by the last reachable row, the first reachable
+    row before it; zeros (home) if no sample is reachable."""
+    bad = np.isnan(angles)
+    if not bad.any():
+        return angles
+    rows = np.arange(angles.shape[0])[:, None]
+    last = np.where(bad, -1, rows)
+    np.maximum.accumulate(last, axis=0, out=last)
+    first_good = np.argmax(~bad, axis=0)
+    source = np.where(last < 0, first_good[None, :], last)
+    held = np.take_along_axis(angles, source, axis=0)
+    result: FloatArray = np.where(np.isnan(held), 0.0, held)
+    return result
+
+
+def _simulated_poses(
+    geometry: Geometry, angles: FloatArray, commanded: FloatArray, feasible: BoolArray
+) -> FloatArray:
+    """FK of the simulated angles where the sample is feasible, warm-started at the commanded
+    pose; NaN elsewhere. Angles past the wheel limits (an overshoot) have no pose: NaN too."""
+    low, high = geometry.wheel_limits
+    usable = feasible & np.all((angles >= low) & (angles <= high), axis=1)
+    out = np.full_like(commanded, np.nan)
+    if usable.any():
+        solved = forward(geometry, angles[usable], initial=commanded[usable])
+        poses = np.where(solved.converged[:, None], solved.poses, np.nan)
+        out[usable] = poses
+    return out
+
+
+def _rotation_angle_deg(a: FloatArray, b: FloatArray) -> FloatArray:
+    """(M,) angle of the rotation taking orientation a to b, deg, from the chord
+    |R_a − R_b|_F = 2√2 sin(φ/2), which keeps its precision at small angles."""
+    ok = ~np.isnan(b).any(axis=1)
+    out = np.full(a.shape[0], np.nan)
+    if ok.any():
+        chord = np.linalg.norm(
+            rotation_matrices(a[ok, 3:]) - rotation_matrices(b[ok, 3:]), axis=(1, 2)
+        )
+        out[ok] = np.degrees(2.0 * np.arcsin(np.minimum(chord / (2.0 * math.sqrt(2.0)), 1.0)))
+    return out
+
+
+def _noise(duty_pct: FloatArray, rate_hz: float) -> FloatArray:
+    """(6,) RMS of the duty above `NOISE_CUTOFF_HZ` (4th-order Butterworth high-pass), %."""
+    if duty_pct.shape[0] < 16 or rate_hz / 2 <= NOISE_CUTOFF_HZ:
+        return np.zeros(duty_pct.shape[1])
+    sos = signal.butter(4, NOISE_CUTOFF_HZ, btype="highpass", fs=rate_hz, output="sos")
+    high = signal.sosfilt(sos, duty_pct - duty_pct[0], axis=0)
+    rms: FloatArray = np.sqrt(np.mean(high * high, axis=0))
+    return rms
+
+
+def _finite_or_none(value: float) -> float | None:
+    return value if math.isfinite(value) else None
+
+
+def _percentile(values: FloatArray, q: float) -> float:
+    finite = values[np.isfinite(values)]
+    return float(np.percentile(finite, q)) if finite.size else math.nan
+
+
+def _with_warnings(r: Review) -> Review:
+    warnings = []
+    worst = int(np.argmax(r.saturation_fraction))
+    if r.saturation_fraction[worst] > SATURATION_WARNING:
+        warnings.append(
+            f"wheel {worst} saturates in {100 * r.saturation_fraction[worst]:.1f} % of the "
+            f"samples (more than {100 * SATURATION_WARNING:.0f} %): it will lag and be noisy"
+        )
+    speed = np.abs(r.wheel_speed_rad_s)
+    if speed.max() > control.SPEED_LIMIT_RAD_S:
+        index, wheel = np.unravel_index(int(np.argmax(speed)), speed.shape)
+        warnings.append(
+            f"wheel {wheel} must turn at {speed.max():.1f} rad/s at t = {r.t_s[index]:.3f} s; "
+            f"its motor gives at most {control.SPEED_LIMIT_RAD_S:.0f} rad/s"
+        )
+    if r.position_error_p95_mm > POSITION_WARNING_MM:
+        warnings.append(
+            f"predicted position error p95 {r.position_error_p95_mm:.2f} mm is above "
+            f"{POSITION_WARNING_MM:.1f} mm"
+        )
+    if r.rotation_error_p95_deg > ROTATION_WARNING_DEG:
+        warnings.append(
+            f"predicted rotation error p95 {r.rotation_error_p95_deg:.2f}° is above "
+            f"{ROTATION_WARNING_DEG:.1f}°"
+        )
+    return dataclasses.replace(r, warnings=tuple(warnings))
+
+
+@dataclass(frozen=True)
+class Retime:
+    """A motion stretched in time where it asked too much of the motors."""
+
+    motion: Motion
+    """The retimed motion: the same keyframe poses, order and interpolations."""
+    review: Review
+    """Its review."""
+    factors: FloatArray
+    """(K − 1,) how many times longer each segment became (1 where untouched)."""
+    rounds: int
+    """Review rounds it took."""
+    original_duration_s: float
+    """The duration before the retime, s."""
+
+    @property
+    def added_s(self) -> float:
+        """How much longer the motion became, s."""
+        return self.motion.duration_s - self.original_duration_s
+
+    @property
+    def cleared(self) -> bool:
+        """No saturation, speed or tracking warning is left."""
+        return not self.review.warnings
+
+
+RETIME_STEP = 1.25
+"""Each round stretches a troubled segment at least this much more."""
+RETIME_ROUNDS = 16
+"""Rounds before `retime` gives up (1.25¹⁶ ≈ 35 times longer)."""
+
+
+def retime(
+    motion: Motion,
+    first: Review | None = None,
+    geometry: Geometry | None = None,
+    plant: str = "integrating",
+) -> Retime:
+    """Stretch the segments that saturate a wheel, ask more than the motor's speed or track
+    worse than the warning thresholds, round by round, until the warnings clear.
+
+    A segment's new length follows from its trouble: at least `RETIME_STEP` longer, and long
+    enough to bring its peak wheel speed under the motor's limit (speed scales as 1/stretch).
+    Segments without trouble keep their timing, so the authored rhythm stays where it can.
+    Stops early when a round changes nothing (a `hold` step, say, which no stretch smooths).
+    """
+    geometry = geometry or Geometry.default()
+    current = first if first is not None else review(motion, geometry, plant=plant)
+    factors = np.ones(len(motion.times_s) - 1)
+    rounds = 0
+    while current.warnings and rounds < RETIME_ROUNDS:
+        stretch, trouble = _segment_stretch(motion.stretched(factors), current)
+        longer = factors * stretch
+        if not (stretch > 1.0).any() or motion.stretched(longer).duration_s > MAX_DURATION_S:
+            break
+        candidate = review(motion.stretched(longer), geometry, plant=plant, rate_hz=current.rate_hz)
+        rounds += 1
+        # A step (a `hold` into another pose) troubles the same samples however long the
+        # segments around it: stop when a round helps nothing, and keep the better timing.
+        if (
+            candidate.warnings
+            and _segment_stretch(motion.stretched(longer), candidate)[1] >= trouble
+        ):
+            break
+        factors, current = longer, candidate
+    return Retime(
+        motion=motion.stretched(factors),
+        review=current,
+        factors=factors,
+        rounds=rounds,
+        original_duration_s=motion.duration_s,
+    )
+
+
+def _segment_stretch(motion: Motion, r: Review) -> tuple[FloatArray, int]:
+    """(K − 1,) the stretch each segment needs this round (1 where it is fine), and the number
+    of troubled samples."""
+    segment = np.clip(np.searchsorted(motion.times_s, r.t_s, side="right") - 1, 0, None)
+    segment = np.minimum(segment, len(motion.times_s) - 2)
+    count = len(motion.times_s) - 1
+    speed = np.abs(r.wheel_speed_rad_s).max(axis=1)
+    trouble = r.simulation.saturated.any(axis=1) | (speed > control.SPEED_LIMIT_RAD_S)
+    if r.position_error_p95_mm > POSITION_WARNING_MM:
+        trouble |= r.position_error_mm > POSITION_WARNING_MM
+    if r.rotation_error_p95_deg > ROTATION_WARNING_DEG:
+        trouble |= r.rotation_error_deg > ROTATION_WARNING_DEG
+    troubled = np.bincount(segment[trouble], minlength=count) > 0
+    peak = np.zeros(count)
+    np.maximum.at(peak, segment, speed)
+    needed = np.maximum(RETIME_STEP, 1.05 * peak / control.SPEED_LIMIT_RAD_S)
+    stretch: FloatArray = np.where(troubled, needed, 1.0)
+    return stretch, int(np.count_nonzero(trouble))

@@ -1,0 +1,134 @@
+"""`ixi-studio review`: review motion files, plot them, retime the ones that ask too much."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Any
+
+import click
+
+from engine import IxiError
+from engine.review import Review, retime, review
+from studio.cli_common import emit_json, geometry_of
+from studio.motion_file import load_motion, save_motion
+
+EXIT_NOT_APPROVED = 1
+"""Some motion has an infeasible sample."""
+EXIT_INVALID = 2
+"""Some file is not a valid ixi-motion/1 file (this wins over EXIT_NOT_APPROVED)."""
+
+
+@click.command("review")
+@click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--json", "as_json", is_flag=True, help="One JSON list, an object per file.")
+@click.option(
+    "--plot",
+    "plot_dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Write a PNG per motion here: wheel angles, duty, tracking error, feasibility.",
+)
+@click.option(
+    "--retime",
+    "retime_out",
+    type=click.Path(path_type=Path),
+    help="Write each motion with warnings, retimed, here: a .json path for one file, else a "
+    "folder (NAME.json inside).",
+)
+@click.option(
+    "--plant",
+    type=click.Choice(["integrating", "identified"]),
+    default="integrating",
+    show_default=True,
+    help="The wheels' plant model of the simulation (docs/control.md).",
+)
+@click.pass_context
+def review_command(
+    ctx: click.Context,
+    files: tuple[Path, ...],
+    as_json: bool,
+    plot_dir: Path | None,
+    retime_out: Path | None,
+    plant: str,
+) -> None:
+    """Review motion FILEs: exit 0 when all are approved, 1 when one is not, 2 on a bad file."""
+    geometry = geometry_of(ctx)
+    results: list[dict[str, Any]] = []
+    code = 0
+    with click.progressbar(
+        files, label="reviewing", file=sys.stderr, show_pos=True, item_show_func=_name
+    ) as bar:
+        for path in bar:
+            try:
+                motion = load_motion(path)
+            except (IxiError, OSError) as exc:
+                results.append({"file": str(path), "error": str(exc)})
+                code = EXIT_INVALID
+                continue
+            result = review(motion, geometry, plant=plant)
+            entry: dict[str, Any] = {"file": str(path), **result.summary()}
+            if not result.approved:
+                code = max(code, EXIT_NOT_APPROVED)
+            if plot_dir is not None:
+                from studio.review_plots import plot_review  # matplotlib only when asked
+
+                entry["plot"] = str(plot_review(result, plot_dir))
+            if retime_out is not None and result.warnings:
+                entry["retime"] = _retime(result, motion, retime_out, len(files), plant, ctx)
+            results.append(entry)
+    if as_json:
+        emit_json(results)
+    else:
+        for entry in results:
+            click.echo(_line(entry))
+    ctx.exit(code)
+
+
+def _retime(
+    result: Review, motion: Any, out: Path, count: int, plant: str, ctx: click.Context
+) -> dict[str, Any]:
+    done = retime(motion, result, geometry_of(ctx), plant=plant)
+    target = out if count == 1 and out.suffix == ".json" else out / f"{motion.name}.json"
+    target.parent.mkdir(parents=True, exist_ok=True)
+    save_motion(done.motion, target)
+    return {
+        "file": str(target),
+        "added_s": done.added_s,
+        "duration_s": done.motion.duration_s,
+        "cleared": done.cleared,
+        "warnings": list(done.review.warnings),
+    }
+
+
+def _name(path: Path | None) -> str | None:
+    return None if path is None else path.name
+
+
+def _line(entry: dict[str, Any]) -> str:
+    """One motion's verdict for people, with its warnings indented below it."""
+    name = entry["file"]
+    if "error" in entry:
+        return f"INVALID   {name}: {entry['error']}"
+    verdict = "APPROVED" if entry["approved"] else "REJECTED"
+    pos, rot = entry["pos_err_p95_mm"], entry["rot_err_p95_deg"]
+    figures = (
+        f"{entry['duration_s']:.2f} s, {entry['samples']} samples, "
+        f"p95 error {_num(pos)} mm / {_num(rot)}°, "
+        f"saturation {100 * entry['saturation_fraction']:.1f} %, "
+        f"peak wheel speed {entry['peak_wheel_speed_rad_s']:.1f} rad/s"
+    )
+    lines = [f"{verdict:9} {name}  ({figures})"]
+    if entry["reason"]:
+        lines.append(f"  infeasible: {entry['reason']}")
+    lines += [f"  warning: {w}" for w in entry["warnings"]]
+    if "retime" in entry:
+        r = entry["retime"]
+        state = "clears the warnings" if r["cleared"] else "does not clear every warning"
+        lines.append(f"  retimed: {r['file']} (+{r['added_s']:.2f} s, {state})")
+    if "plot" in entry:
+        lines.append(f"  plot: {entry['plot']}")
+    return "\n".join(lines)
+
+
+def _num(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.2f}"
