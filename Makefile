@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test,distributed,docs]'
 	touch $(STAMP)
 
-## studio: set up and start what the studio has so far (the robot profile and the CLI).
+## studio: set up and start what the studio has so far (the robot profile, the CLI, the review).
 studio: $(STAMP)
 	$(BIN)/ixi-studio info
 	@echo
@@ -25,6 +25,7 @@ studio: $(STAMP)
 	@echo "  $(BIN)/ixi-studio fk 0.1 0.1 0.1 0.1 0.1 0.1"
 	@echo "  $(BIN)/ixi-studio ik validate"
 	@echo "  $(BIN)/ixi-studio workspace report --plot workspace-plots"
+	@echo "  $(BIN)/ixi-studio review trajectories/*.json --plot review-plots"
 
 ## test: lint, format check, type check and the test suite.
 test: lint typecheck pytest
