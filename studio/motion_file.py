@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import stat
-import tempfile
 from pathlib import Path
 from typing import Any, Literal
 
@@ -28,6 +26,7 @@ from engine.motion import (
     MotionError,
 )
 from engine.motion_errors import check_keyframe_count, json_type, show_value
+from studio.atomic import write_atomic
 
 MAX_FILE_BYTES = 5_000_000
 """The largest motion file read or written, bytes (5 MB): 10,000 keyframes take about 2.7 MB."""
@@ -193,31 +192,11 @@ def save_motion(motion: Motion, path: str | os.PathLike[str]) -> Path:
             f"{MAX_FILE_BYTES:,} bytes (5 MB); shorten the description or use fewer keyframes"
         )
     try:
-        fd, temp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        return write_atomic(path, data)
     except OSError as exc:
-        raise MotionFileError(f"{path}: cannot write the motion file: {exc.strerror}") from None
-    try:
-        # mkstemp makes the file private (0600); a motion file is as readable as the one it
-        # replaces, or as an ordinary file (0644).
-        try:
-            mode = stat.S_IMODE(path.stat().st_mode)
-        except OSError:
-            mode = 0o644
-        os.chmod(temp, mode)
-        with os.fdopen(fd, "wb") as file:
-            file.write(data)
-            file.flush()
-            os.fsync(file.fileno())
-        os.replace(temp, path)
-    except BaseException as exc:
-        Path(temp).unlink(missing_ok=True)
-        if isinstance(exc, OSError):
-            raise MotionFileError(
-                f"{path}: cannot write the motion file: {exc.strerror or exc}"
-            ) from exc
-        raise
-    _fsync_dir(path.parent)
-    return path
+        raise MotionFileError(
+            f"{path}: cannot write the motion file: {exc.strerror or exc}"
+        ) from exc
 
 
 def motion_json_schema() -> JsonSchemaValue:
@@ -225,20 +204,6 @@ def motion_json_schema() -> JsonSchemaValue:
     everything: times must also increase strictly and a loop must end where it starts."""
     schema = MotionModel.model_json_schema()
     return {"$schema": SCHEMA_URI, "$id": SCHEMA_ID, **schema}
-
-
-def _fsync_dir(directory: Path) -> None:
-    """Make the rename durable; platforms that cannot open a directory (Windows) skip it."""
-    try:
-        fd = os.open(directory, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
 
 
 def _object(pairs: list[tuple[str, Any]]) -> dict[str, Any]:

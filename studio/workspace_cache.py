@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-import tempfile
 from collections.abc import Callable
 from concurrent.futures import Executor, ProcessPoolExecutor
 from pathlib import Path
@@ -14,6 +13,7 @@ import platformdirs
 from engine import workspace
 from engine.geometry import Geometry
 from engine.workspace_table import THESIS_GRID, Grid, WorkspaceError, WorkspaceTable
+from studio.atomic import write_atomic
 
 CACHE_ENV = "IXI_STUDIO_CACHE"
 """Environment variable naming the directory for the tables, in place of the user cache."""
@@ -59,33 +59,7 @@ def save(table: WorkspaceTable) -> Path:
     a reader sees the old file or the new one, never a part."""
     path = table_path(table.fingerprint, table.grid)
     path.parent.mkdir(parents=True, exist_ok=True)
-    data = table.to_bytes()
-    fd, temp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as file:
-            file.write(data)
-            file.flush()
-            os.fsync(file.fileno())
-        os.replace(temp, path)
-    except BaseException:
-        Path(temp).unlink(missing_ok=True)
-        raise
-    _fsync_dir(path.parent)
-    return path
-
-
-def _fsync_dir(directory: Path) -> None:
-    """Make the rename durable; platforms that cannot open a directory (Windows) skip it."""
-    try:
-        fd = os.open(directory, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
+    return write_atomic(path, table.to_bytes())
 
 
 def load_or_build(
