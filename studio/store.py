@@ -1,0 +1,170 @@
+"""The motion library on disk: a folder of ixi-motion/1 files, saved atomically, with history.
+
+Each motion lives in ``FOLDER/NAME.json``. A save writes a temporary file, fsyncs and renames it
+over the old one (`studio.atomic`), after copying the old version into ``FOLDER/.history/NAME/``
+(the last `HISTORY_KEPT` are kept), so neither a crash nor a kill during a save loses anything.
+Saves of one motion are serialised, across threads by a lock and across processes by an
+advisory lock file; a save or delete that names the version it started from (``base_sha256``,
+the motion's `Motion.sha256`) fails with `StoreConflictError` when another save came first, so the
+loser learns the current version instead of overwriting it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import os
+import re
+import threading
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from engine.errors import IxiError
+from engine.motion import Motion
+from studio.atomic import write_atomic
+from studio.motion_file import MotionFileError, load_motion, motion_file_text
+
+HISTORY_KEPT = 10
+"""Previous versions kept per motion in ``.history/NAME/``."""
+NAME_RE = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
+"""A motion's name is its file name: letters, digits, '-' and '_', nothing that could leave the
+folder (no '/', '.', '..', or a drive)."""
+
+
+class StoreError(IxiError):
+    """A library operation was refused: a bad name, a missing motion."""
+
+
+class MotionNotFoundError(StoreError):
+    """No motion of that name in the library."""
+
+
+class StoreConflictError(StoreError):
+    """The motion changed since the version a save or delete started from."""
+
+    def __init__(self, name: str, base_sha256: str, current_sha256: str | None) -> None:
+        self.name, self.base_sha256, self.current_sha256 = name, base_sha256, current_sha256
+        now = "it was deleted" if current_sha256 is None else f"it is now {current_sha256[:12]}…"
+        super().__init__(
+            f"motion {name!r} changed since version {base_sha256[:12]}…: {now}; reload it and "
+            "apply the change again"
+        )
+
+
+@dataclass(frozen=True)
+class StoredMotion:
+    """A motion as the library holds it."""
+
+    motion: Motion
+    sha256: str
+    """`Motion.sha256` of the saved motion: what a review approves and a save's base names."""
+    path: Path
+    modified_s: float
+    """The file's modification time, seconds since the epoch."""
+
+
+def check_name(name: str) -> str:
+    """``name`` if it is a valid motion name, else StoreError naming the rule."""
+    if not isinstance(name, str) or not NAME_RE.match(name):
+        raise StoreError(
+            f"motion name {name!r} is not allowed: use 1 to 64 letters, digits, '-' or '_'"
+        )
+    return name
+
+
+class MotionStore:
+    """The library folder. Safe to share between threads and processes."""
+
+    def __init__(self, folder: Path, history_kept: int = HISTORY_KEPT) -> None:
+        self.folder = Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.history_kept = history_kept
+        self._locks: dict[str, threading.Lock] = {}
+        self._locks_guard = threading.Lock()
+
+    def path(self, name: str) -> Path:
+        return self.folder / f"{check_name(name)}.json"
+
+    def names(self) -> list[str]:
+        """The motions' names, sorted; files whose names are not motion names are ignored."""
+        return sorted(p.stem for p in self.folder.glob("*.json") if NAME_RE.match(p.stem))
+
+    def get(self, name: str) -> StoredMotion:
+        path = self.path(name)
+        try:
+            modified = path.stat().st_mtime
+        except FileNotFoundError:
+            raise MotionNotFoundError(f"no motion named {name!r} in {self.folder}") from None
+        motion = load_motion(path)
+        return StoredMotion(motion, motion.sha256(), path, modified)
+
+    def current_sha256(self, name: str) -> str | None:
+        """The saved version's hash, or None when there is no such motion."""
+        try:
+            return self.get(name).sha256
+        except MotionNotFoundError:
+            return None
+
+    def put(self, name: str, motion: Motion, base_sha256: str | None = None) -> StoredMotion:
+        """Save ``motion`` as ``name`` (its own name is set to ``name``). With ``base_sha256``
+        the save happens only if the saved version is still that one (a new motion: pass
+        ``base_sha256=""`` to insist it does not exist yet)."""
+        path = self.path(name)
+        if motion.name != name:
+            motion = replace(motion, name=name)
+        text = motion_file_text(motion).encode("utf-8")
+        with self._locked(name):
+            current = self.current_sha256(name)
+            if base_sha256 is not None and (base_sha256 or None) != current:
+                raise StoreConflictError(name, base_sha256, current)
+            if current is not None:
+                self._keep(name, path)
+            try:
+                write_atomic(path, text)
+            except OSError as exc:
+                raise MotionFileError(f"{path}: cannot write the motion: {exc}") from exc
+            return StoredMotion(motion, motion.sha256(), path, path.stat().st_mtime)
+
+    def delete(self, name: str, base_sha256: str | None = None) -> None:
+        """Remove ``name`` (its last version stays in the history)."""
+        path = self.path(name)
+        with self._locked(name):
+            current = self.current_sha256(name)
+            if current is None:
+                raise MotionNotFoundError(f"no motion named {name!r} in {self.folder}")
+            if base_sha256 is not None and base_sha256 != current:
+                raise StoreConflictError(name, base_sha256, current)
+            self._keep(name, path)
+            path.unlink()
+
+    def history(self, name: str) -> list[Path]:
+        """Earlier versions of ``name``, oldest first."""
+        folder = self.folder / ".history" / check_name(name)
+        return sorted(folder.glob("*.json")) if folder.is_dir() else []
+
+    def _keep(self, name: str, path: Path) -> None:
+        """Copy the saved version into the history, then trim it to `history_kept`."""
+        folder = self.folder / ".history" / name
+        folder.mkdir(parents=True, exist_ok=True)
+        stamp = time.strftime("%Y%m%dT%H%M%S", time.gmtime()) + f"{time.time_ns() % 10**9:09d}"
+        write_atomic(folder / f"{stamp}.json", path.read_bytes())
+        for old in self.history(name)[: -self.history_kept]:
+            old.unlink(missing_ok=True)
+
+    @contextlib.contextmanager
+    def _locked(self, name: str) -> Iterator[None]:
+        """One writer of ``name`` at a time: a lock per name in this process, and an advisory
+        lock on ``.locks/NAME`` for other processes."""
+        with self._locks_guard:
+            lock = self._locks.setdefault(name, threading.Lock())
+        locks = self.folder / ".locks"
+        locks.mkdir(exist_ok=True)
+        with lock:
+            fd = os.open(locks / name, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX)
+                yield
+            finally:
+                os.close(fd)  # closing releases the flock
