@@ -1,0 +1,164 @@
+"""The studio's shared state: the library, the reviews, the workspace table, change events.
+
+One `Studio` lives in the `ixi-studio serve` process; the REST API, the editor and the robot
+link all go through it, so that an edit made in one place is what every other place sees.
+Thread-safe: request handlers, viser callbacks and the link's thread call it concurrently.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections import OrderedDict
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+from engine.geometry import Geometry
+from engine.motion import Motion
+from engine.review import Retime, Review, retime, review
+from engine.workspace_table import THESIS_GRID, WorkspaceTable
+from studio import workspace_cache
+from studio.store import MotionStore, StoredMotion
+
+REVIEWS_KEPT = 128
+"""Reviews cached in memory, by (motion hash, profile fingerprint, plant)."""
+
+TableState = Literal["absent", "building", "ready", "failed"]
+
+
+@dataclass(frozen=True)
+class Change:
+    """A motion was saved or deleted: what listeners (editor tabs, the landing page) hear."""
+
+    name: str
+    sha256: str | None
+    """The new version's hash; None when the motion was deleted."""
+    origin: str = ""
+    """Who made the change (an editor session id, "api"), so a tab can skip its own echo."""
+
+
+@dataclass
+class _Table:
+    state: TableState = "absent"
+    table: WorkspaceTable | None = None
+    error: str = ""
+    progress: float = 0.0
+    lock: threading.Lock = field(default_factory=threading.Lock)
+
+
+class Studio:
+    """The library in ``library``, reviewed against ``geometry`` with the ``plant`` model."""
+
+    def __init__(
+        self, library: Path, geometry: Geometry | None = None, plant: str = "integrating"
+    ) -> None:
+        self.store = MotionStore(library)
+        self.geometry = geometry or Geometry.default()
+        self.plant = plant
+        self._reviews: OrderedDict[tuple[str, str, str], Review] = OrderedDict()
+        self._reviews_lock = threading.Lock()
+        self._listeners: list[Callable[[Change], None]] = []
+        self._listeners_lock = threading.Lock()
+        self._table = _Table()
+
+    # --- motions ---------------------------------------------------------------------------
+
+    def save(
+        self, name: str, motion: Motion, base_sha256: str | None = None, origin: str = ""
+    ) -> StoredMotion:
+        saved = self.store.put(name, motion, base_sha256=base_sha256)
+        self._notify(Change(name, saved.sha256, origin))
+        return saved
+
+    def delete(self, name: str, base_sha256: str | None = None, origin: str = "") -> None:
+        self.store.delete(name, base_sha256=base_sha256)
+        self._notify(Change(name, None, origin))
+
+    def subscribe(self, listener: Callable[[Change], None]) -> Callable[[], None]:
+        """Call ``listener`` after every save and delete (from the saving thread); returns the
+        function that unsubscribes it."""
+        with self._listeners_lock:
+            self._listeners.append(listener)
+
+        def unsubscribe() -> None:
+            with self._listeners_lock:
+                if listener in self._listeners:
+                    self._listeners.remove(listener)
+
+        return unsubscribe
+
+    def _notify(self, change: Change) -> None:
+        with self._listeners_lock:
+            listeners = list(self._listeners)
+        for listener in listeners:
+            listener(change)
+
+    # --- reviews ---------------------------------------------------------------------------
+
+    def review(self, motion: Motion) -> Review:
+        """The review of ``motion``, from the cache when this exact motion was reviewed."""
+        key = (motion.sha256(), self.geometry.fingerprint(), self.plant)
+        with self._reviews_lock:
+            cached = self._reviews.get(key)
+            if cached is not None:
+                self._reviews.move_to_end(key)
+                return cached
+        result = review(motion, self.geometry, plant=self.plant)
+        with self._reviews_lock:
+            self._reviews[key] = result
+            while len(self._reviews) > REVIEWS_KEPT:
+                self._reviews.popitem(last=False)
+        return result
+
+    def cached_review(self, motion_sha256: str) -> Review | None:
+        """The review of the motion with this hash, if one was made; never computes."""
+        key = (motion_sha256, self.geometry.fingerprint(), self.plant)
+        with self._reviews_lock:
+            return self._reviews.get(key)
+
+    def retime(self, motion: Motion) -> Retime:
+        return retime(motion, self.review(motion), self.geometry, plant=self.plant)
+
+    # --- the workspace table ---------------------------------------------------------------
+
+    def table_state(self) -> tuple[TableState, float, str]:
+        """The table's state, its build progress in [0, 1] and the last error."""
+        t = self._table
+        return t.state, t.progress, t.error
+
+    def table(self) -> WorkspaceTable | None:
+        """The thesis-grid table if it is ready; else None (see `ensure_table`)."""
+        return self._table.table
+
+    def ensure_table(self, build: bool = True) -> None:
+        """Load the table from the user cache, or (``build``) build it in a background thread:
+        ~10 s on two cores the first time for a profile, instant after that."""
+        t = self._table
+        with t.lock:
+            if t.state in ("building", "ready"):
+                return
+            cached = workspace_cache.load(self.geometry, THESIS_GRID)
+            if cached is not None:
+                t.table, t.state, t.progress = cached, "ready", 1.0
+                return
+            if not build:
+                return
+            t.state, t.progress, t.error = "building", 0.0, ""
+        threading.Thread(target=self._build_table, name="workspace-build", daemon=True).start()
+
+    def _build_table(self) -> None:
+        t = self._table
+
+        def progress(done: int, total: int) -> None:
+            t.progress = done / total
+
+        try:
+            with workspace_cache.default_executor() as pool:
+                table, _ = workspace_cache.load_or_build(
+                    self.geometry, THESIS_GRID, executor=pool, progress=progress
+                )
+        except Exception as exc:  # a failed build must not take the service down
+            t.state, t.error = "failed", f"{type(exc).__name__}: {exc}"
+            return
+        t.table, t.state, t.progress = table, "ready", 1.0
