@@ -16,6 +16,7 @@ os.environ["MKL_NUM_THREADS"] = "1"
 
 import argparse
 import math
+import time
 from typing import Any
 
 import numpy as np
@@ -37,6 +38,22 @@ from engine.workspace import check
 FloatArray = npt.NDArray[np.float64]
 IK_TARGET = 2_000_000.0
 FK_TARGET = 150_000.0
+WARM_POSES = 15_000
+"""Poses of the warm-start figure: a review's 30 s motion at the 500 Hz control rate."""
+WARM_TARGET = WARM_POSES / 0.010
+"""The review's share of its 100 ms budget: FK of its 15,000 samples in 10 ms."""
+WARM_LAG_S = 0.1
+"""The simulated wheels of the warm-start figure trail the commanded motion by this: up to 3° of
+wheel angle, as far as the review's simulated angles lie from its commanded ones."""
+
+
+def review_motion(t: FloatArray) -> FloatArray:
+    """A smooth motion through the feasible workspace, poses (N, 6) at times ``t`` (N,) s: each
+    axis a sine, of ±4 mm in x and y, ±3 mm in z and ±0.12 to 0.15 rad in rotation."""
+    w = 2 * np.pi * t
+    return np.column_stack([4 * np.sin(0.21 * w), 4 * np.cos(0.17 * w), 3 * np.sin(0.13 * w + 1),
+                            0.12 * np.sin(0.11 * w), 0.12 * np.sin(0.19 * w + 2),
+                            0.15 * np.sin(0.07 * w)])  # fmt: skip
 
 
 def reachable_poses(geometry: Geometry, rng: np.random.Generator, n: int) -> FloatArray:
@@ -155,12 +172,15 @@ def main() -> None:
     assert np.all(ik_error <= 1e-12), f"IK loop differs from inverse by {ik_error.max():.3g} rad"
 
     # 3-4. FK on the wheel angles of reachable poses (the issue's population: uniform in the
-    # thesis box, every wheel in range): batched, then the per-pose loop.
+    # thesis box, every wheel in range): from home, then the per-pose loop.
     truth = reachable_poses(geometry, rng, args.fk_solves)
     angles = inverse(geometry, truth).angles
-    forward(geometry, angles[:1000])  # warm-up
+    start = time.perf_counter()
+    forward(geometry, angles[:1000])  # warm-up: loads the compiled kernel (or compiles it)
+    first_call_s = time.perf_counter() - start
     results = []
-    fk = timed("FK engine.kinematics.forward", lambda: results.append(forward(geometry, angles)),
+    fk = timed("FK forward, home start, reachable",
+               lambda: results.append(forward(geometry, angles)),
                args.fk_solves, repeats, "solves/s")  # fmt: skip
     result = results[-1]
     error = np.abs(result.poses - truth).max(axis=1)
@@ -178,9 +198,24 @@ def main() -> None:
     # The robot's own population: feasible poses (the workspace check), where reviews run FK.
     box = rng.uniform(-BOX, BOX, size=(60 * args.fk_solves, 6))
     feasible_angles = inverse(geometry, box[check(geometry, box).feasible][: args.fk_solves]).angles
-    fk_feasible = timed("FK forward, feasible poses", lambda: forward(geometry, feasible_angles),
+    fk_feasible = timed("FK forward, home start, feasible",
+                        lambda: forward(geometry, feasible_angles),
                         len(feasible_angles), repeats, "solves/s")  # fmt: skip
     fk_feasible |= {"target": FK_TARGET, "pass": fk_feasible["median"] >= FK_TARGET}
+    # The review's call: the simulated wheel angles of a motion, started from its commanded
+    # poses. Here the simulation is the commanded motion, late by WARM_LAG_S.
+    t = np.arange(WARM_POSES) / 500.0
+    commanded = review_motion(t)
+    simulated = inverse(geometry, review_motion(t - WARM_LAG_S)).angles
+    off_deg = float(np.degrees(np.abs(simulated - inverse(geometry, commanded).angles).max()))
+    warm_result = forward(geometry, simulated, initial=commanded)
+    fk_warm = timed("FK forward, warm start, motion",
+                    lambda: forward(geometry, simulated, initial=commanded),
+                    WARM_POSES, repeats, "solves/s")  # fmt: skip
+    fk_warm |= {"target": WARM_TARGET, "pass": fk_warm["median"] >= WARM_TARGET,
+                "ms": WARM_POSES / fk_warm["median"] * 1e3, "iterations": warm_result.iterations,
+                "converged_fraction": float(warm_result.converged.mean()),
+                "max_wheel_offset_deg": off_deg}  # fmt: skip
     ik_base["max_abs_error_rad"] = float(ik_error.max(initial=0.0))
     fk_base |= {"max_abs_gap": fk_gap, "max_iterations": loop_most}
     round_trip = {f"p{q}": float(np.percentile(error, q)) for q in (50, 99, 100)}
@@ -194,6 +229,8 @@ def main() -> None:
         "ik_speedup": ik["median"] / ik_base["median"],
         "fk": fk,
         "fk_feasible": fk_feasible,
+        "fk_warm": fk_warm,
+        "fk_first_call_s": first_call_s,
         "fk_baseline": fk_base,
         "fk_speedup": fk["median"] / fk_base["median"],
         "fk_converged_fraction": float(result.converged.mean()),
@@ -210,7 +247,7 @@ def main() -> None:
         "",
         f"{'figure':<34}{'n':>10}{'median':>12}{'spread (min-max)':>24}{'target':>14}  result",
     ]
-    for fig in (ik, ik_base, fk, fk_feasible, fk_base):
+    for fig in (ik, ik_base, fk, fk_feasible, fk_warm, fk_base):
         goal = f">= {fig['target']:,.0f}" if "target" in fig else ""
         verdict = ("PASS" if fig["pass"] else "FAIL") if "target" in fig else "-"
         spread = f"{fig['min']:,.0f}-{fig['max']:,.0f}"
@@ -226,6 +263,10 @@ def main() -> None:
         f"  on {int(both.sum()):,} poses (asserted <= 1e-9); loop took at most {loop_most} steps",
         f"FK converged: {report['fk_converged_fraction']:.6f} of {args.fk_solves:,} solves; "
         f"max iterations {result.iterations}",
+        f"FK warm start: {fk_warm['ms']:.2f} ms for {WARM_POSES:,} poses (median; target <= "
+        f"{WARM_POSES / WARM_TARGET * 1e3:.0f} ms), {fk_warm['iterations']} iterations, converged "
+        f"{fk_warm['converged_fraction']:.6f}; wheels up to {off_deg:.1f} deg off the start's",
+        f"FK first call (kernel loaded from numba's cache, or compiled): {first_call_s:.2f} s",
         "FK round trip, per-pose max |pose - original| over the 6 components (mm or rad):",
         f"  p50 {round_trip['p50']:.2e}, p99 {round_trip['p99']:.2e}, max {round_trip['p100']:.2e}"
         f"; fraction off by > 1e-6: {round_trip['fraction_above_1e-6']:.6f}",

@@ -1,4 +1,4 @@
-"""Exact kinematics of IXI-Play: closed-form inverse, batched Newton forward, analytic Jacobian.
+"""Exact kinematics of IXI-Play: closed-form inverse, compiled Newton forward, analytic Jacobian.
 
 Poses are (N, 6) rows [x, y, z mm, roll, pitch, yaw rad] of the ring's centre relative to home,
 R = Rz(yaw) Ry(pitch) Rx(roll) (thesis eq. 4.8). Wheel angles are (N, 6) rad, θ = 0 with the
@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from engine import kinematics_kernel
 from engine.errors import KinematicsError
 from engine.geometry import N_WHEELS, Geometry
 from engine.rotations import angular_velocity_map, place, rotation_entries
@@ -204,13 +205,14 @@ def _jacobian_at(geometry: Geometry, poses: FloatArray, angles: FloatArray) -> F
 
 
 def forward(geometry: Geometry, angles: FloatArray, initial: FloatArray | None = None) -> FKResult:
-    """Poses (N, 6) for wheel angles (N, 6) rad, by batched, damped Newton on the rod constraints.
+    """Poses (N, 6) for wheel angles (N, 6) rad, by damped Newton on the rod constraints.
 
     The residual is F_i(p) = (|T_i(p) − P_i|² − L_i²) / 2, whose gradient is [n_i, (q_i × n_i)ᵀE]
-    (n_i = T_i − P_i the rod, q_i = R·J_i); each step solves the N 6×6 systems at once. A step is
-    shortened to at most `FK_MAX_STEP_MM` and `FK_MAX_STEP_RAD` so that a far start cannot jump
-    to another assembly mode. Starts from ``initial`` (N, 6), or home. A pose converges when every
-    rod length matches to `FK_TOLERANCE_MM` with every crank on the branch `inverse` uses; after
+    (n_i = T_i − P_i the rod, q_i = R·J_i); each pose iterates on its own, one 6×6 solve a step,
+    in the compiled loop of `engine.kinematics_kernel`. A step is shortened to at most
+    `FK_MAX_STEP_MM` and `FK_MAX_STEP_RAD` so that a far start cannot jump to another assembly
+    mode. Starts from ``initial`` (N, 6), or home. A pose converges when every rod length
+    matches to `FK_TOLERANCE_MM` with every crank on the branch `inverse` uses; after
     `FK_MAX_ITERATIONS` steps the others are returned with ``converged`` False. Angles must lie
     in the wheel range.
     """
@@ -225,86 +227,18 @@ def forward(geometry: Geometry, angles: FloatArray, initial: FloatArray | None =
             raise KinematicsError(
                 f"initial must have one pose per row of angles ({n}), got {poses.shape[0]}"
             )
-    # Structure of arrays: every quantity is an (n, 6) array per component, which numpy runs
-    # about twice as fast as (n, 6, 3) stacks with their 3-long inner axis.
-    crank = geometry.crank_points(angles)
-    Px, Py, Pz = crank[..., 0], crank[..., 1], crank[..., 2]
-    L2 = geometry.link_lengths**2
-    active = np.arange(n)
-    converged = np.zeros(n, dtype=bool)
-    iterations = 0
-    while active.size:
-        p = poses[active]
-        # q = R·J (thesis eq. 4.8), R = Rz(yaw) Ry(pitch) Rx(roll).
-        R = rotation_entries(p[:, 3:])
-        qx, qy, qz = rotated_joints(geometry, R)
-        cp_cy, cp_sy, sp, cy, sy = R[0], R[3], -R[6], np.cos(p[:, 5:6]), np.sin(p[:, 5:6])
-        # The rod is n = q + e with e = p − P, the crank point seen from the ring's centre.
-        ex, ey, ez = p[:, 0:1] - Px, p[:, 1:2] - Py, p[:, 2:3] - Pz
-        nx, ny, nz = qx + ex, qy + ey, qz + ez
-        residual = 0.5 * (nx * nx + ny * ny + nz * nz - L2)
-        # |n| − L = 2·residual / (|n| + L) ≈ residual / L near the solution.
-        done = np.abs(residual).max(axis=1) < FK_TOLERANCE_MM * geometry.link_lengths.min()
-        if done.any():
-            # The rods can also close with a crank on its other branch (the joint beyond the
-            # crank's line): a solution, but not of these angles as `inverse` reads them.
-            converged[active[done]] = _on_home_branch(
-                geometry,
-                (Px[done], Py[done], Pz[done]),
-                (nx[done], ny[done], nz[done]),
-            )
-        if done.all() or iterations == FK_MAX_ITERATIONS:
-            break
-        # Dropping the converged rows copies every array: worth it once a fifth are done. Until
-        # then they ride along, taking Newton steps of rounding size, and are re-marked each time.
-        if done.mean() > 0.2:
-            keep = ~done
-            active, p, residual = active[keep], p[keep], residual[keep]
-            Px, Py, Pz = Px[keep], Py[keep], Pz[keep]
-            qx, qy, qz, ex, ey, ez, nx, ny, nz = (
-                a[keep] for a in (qx, qy, qz, ex, ey, ez, nx, ny, nz)
-            )
-            cp_cy, cp_sy, sp, cy, sy = cp_cy[keep], cp_sy[keep], sp[keep], cy[keep], sy[keep]
-        # m = q × n = q × e, since q × q = 0; then m·E maps it onto d(roll, pitch, yaw).
-        mx = qy * ez - qz * ey
-        my = qz * ex - qx * ez
-        mz = qx * ey - qy * ex
-        # Stacked along axis 1 (contiguous writes, 3× faster than along the last axis), so this
-        # is the gradient's transpose; the solver takes the transposed view without a copy.
-        gradient_T = np.stack(
-            (nx, ny, nz, mx * cp_cy + my * cp_sy - mz * sp, my * cy - mx * sy, mz),
-            axis=1,
-        )
-        step = _solve_batched(gradient_T.transpose(0, 2, 1), residual)
-        scale = np.minimum(
-            FK_MAX_STEP_MM / np.maximum(np.abs(step[:, :3]).max(axis=1), 1e-300),
-            FK_MAX_STEP_RAD / np.maximum(np.abs(step[:, 3:]).max(axis=1), 1e-300),
-        )
-        step *= np.minimum(scale, 1.0)[:, None]
-        poses[active] = p - step
-        iterations += 1
-    return FKResult(poses=poses, converged=converged, iterations=iterations)
-
-
-def _on_home_branch(
-    geometry: Geometry,
-    crank: tuple[FloatArray, FloatArray, FloatArray],
-    rod: tuple[FloatArray, FloatArray, FloatArray],
-) -> BoolArray:
-    """(N,) True where every ring joint lies on home's side of its crank, given the crank points
-    P and rods n = T − P per component (N, 6): (P − B) × (T − B) · a = (P − B) × n · a > 0, a the
-    wheel axis. At home it is r·(rod · u) > 0: every rod rises from its crank.
-    """
-    B, a = geometry.wheel_centers, geometry.wheel_axes
-    ax, ay, az = crank[0] - B[:, 0], crank[1] - B[:, 1], crank[2] - B[:, 2]
-    nx, ny, nz = rod
-    side = (
-        (ay * nz - az * ny) * a[:, 0]
-        + (az * nx - ax * nz) * a[:, 1]
-        + (ax * ny - ay * nx) * a[:, 2]
+    poses = np.ascontiguousarray(poses)
+    converged, steps = kinematics_kernel.newton(
+        kinematics_kernel.KernelGeometry.of(geometry),
+        angles,
+        poses,
+        # On |residual| (mm²): |n| − L = 2·residual / (|n| + L) ≈ residual / L near the solution.
+        FK_TOLERANCE_MM * float(geometry.link_lengths.min()),
+        FK_MAX_STEP_MM,
+        FK_MAX_STEP_RAD,
+        FK_MAX_ITERATIONS,
     )
-    on_branch: BoolArray = np.all(side > 0, axis=1)
-    return on_branch
+    return FKResult(poses=poses, converged=converged, iterations=int(steps.max(initial=0)))
 
 
 def _start_from_home(geometry: Geometry, angles: FloatArray) -> FloatArray:
@@ -326,18 +260,3 @@ def _start_from_home(geometry: Geometry, angles: FloatArray) -> FloatArray:
     outer = (first[:, :, None] * first[:, None, :]).reshape(-1, 36)
     second: FloatArray = (angles - 0.5 * outer @ H.reshape(N_WHEELS, 36).T) @ J_inv.T
     return second
-
-
-def _solve_batched(A: FloatArray, b: FloatArray) -> FloatArray:
-    """Solve A x = b for a batch A (N, 6, 6), b (N, 6); a singular system gives a NaN row."""
-    try:
-        x: FloatArray = np.linalg.solve(A, b[..., None])[..., 0].astype(np.float64, copy=False)
-        return x
-    except np.linalg.LinAlgError:
-        out = np.full_like(b, np.nan)
-        for i in range(A.shape[0]):
-            try:
-                out[i] = np.linalg.solve(A[i], b[i])
-            except np.linalg.LinAlgError:
-                continue
-        return out

@@ -1,11 +1,20 @@
-"""Exact kinematics: closed-form IK, batched Newton FK and the analytic Jacobian."""
+"""Exact kinematics: closed-form IK, compiled Newton FK and the analytic Jacobian."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from engine import Geometry, KinematicsError, angles_for_joints, forward, inverse, jacobian
+from engine import (
+    Geometry,
+    KinematicsError,
+    angles_for_joints,
+    check,
+    forward,
+    inverse,
+    jacobian,
+    kinematics_kernel,
+)
 from engine.kinematics import FK_TOLERANCE_MM
 from tests.poses import box_poses, reachable_box_poses
 
@@ -108,6 +117,84 @@ def test_fk_warm_start_takes_few_steps(geometry: Geometry) -> None:
     # Converged means every rod length matches to the documented tolerance.
     rods = geometry.ring_points(fk.poses) - geometry.crank_points(angles)
     assert np.abs(np.linalg.norm(rods, axis=2) - geometry.link_lengths).max() < FK_TOLERANCE_MM
+
+
+def test_fk_warm_start_from_a_motion_takes_three_steps_and_matches_the_cold_start(
+    geometry: Geometry,
+) -> None:
+    # The review's call: FK of the simulated wheel angles, started from the commanded poses.
+    # Here the simulated wheels follow the commanded motion 0.1 s late, up to 3° behind.
+    def motion(t: np.ndarray) -> np.ndarray:
+        w = 2 * np.pi * t
+        return np.column_stack(
+            [
+                4 * np.sin(0.21 * w),
+                4 * np.cos(0.17 * w),
+                3 * np.sin(0.13 * w + 1),
+                0.12 * np.sin(0.11 * w),
+                0.12 * np.sin(0.19 * w + 2),
+                0.15 * np.sin(0.07 * w),
+            ]
+        )
+
+    t = np.arange(5000) / 500.0
+    commanded, truth = motion(t), motion(t - 0.1)
+    assert check(geometry, commanded).feasible.all()
+    angles = inverse(geometry, truth).angles
+    behind = np.abs(angles - inverse(geometry, commanded).angles).max()
+    assert np.radians(2) < behind < np.radians(4)
+    warm = forward(geometry, angles, initial=commanded)
+    cold = forward(geometry, angles)
+    assert warm.converged.all() and cold.converged.all()
+    assert warm.iterations <= 3
+    assert np.abs(warm.poses - cold.poses).max() <= 1e-9
+    assert np.abs(warm.poses - truth).max() <= 1e-9
+
+
+def test_fk_warm_start_from_nearby_poses_takes_three_steps_and_matches_the_cold_start(
+    geometry: Geometry,
+) -> None:
+    # Feasible poses, each started within a few tenths of a mm and a few mrad of its answer.
+    poses = reachable_box_poses(geometry, 4000, seed=13)
+    poses = poses[check(geometry, poses).feasible]
+    assert len(poses) > 500
+    angles = inverse(geometry, poses).angles
+    rng = np.random.default_rng(2)
+    nearby = poses + rng.uniform(-1, 1, poses.shape) * [0.2, 0.2, 0.2, 0.005, 0.005, 0.005]
+    warm = forward(geometry, angles, initial=nearby)
+    cold = forward(geometry, angles)
+    assert warm.converged.all() and cold.converged.all()
+    assert warm.iterations <= 3
+    assert np.abs(warm.poses - cold.poses).max() <= 1e-9
+    assert np.abs(warm.poses - poses).max() <= 1e-9
+
+
+def test_fk_solves_each_pose_on_its_own(geometry: Geometry) -> None:
+    # Each pose iterates to its own convergence: its answer does not depend on the batch.
+    poses = reachable_box_poses(geometry, 500, seed=17)
+    angles = inverse(geometry, poses).angles
+    start = poses + 0.05
+    batch = forward(geometry, angles, initial=start)
+    for i in range(0, 500, 37):
+        single = forward(geometry, angles[i : i + 1], initial=start[i : i + 1])
+        np.testing.assert_array_equal(single.poses[0], batch.poses[i])
+        assert single.converged[0] == batch.converged[i]
+        assert single.iterations <= batch.iterations
+
+
+def test_fk_step_solver_matches_lapack_and_detects_a_zero_pivot() -> None:
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        A, b = rng.normal(size=(6, 6)), rng.normal(size=6)
+        x = b.copy()
+        assert kinematics_kernel._solve(A.copy(), x)
+        # Backward stable, as partial pivoting makes it: A x matches b to rounding.
+        assert np.abs(A @ x - b).max() <= 1e-13 * np.abs(A).max() * np.abs(x).max() * 6
+        lapack = np.linalg.solve(A, b)
+        assert np.linalg.norm(x - lapack) <= 1e-13 * np.linalg.cond(A) * np.linalg.norm(lapack)
+    singular = rng.normal(size=(6, 6))
+    singular[:, 2] = 0.0
+    assert not kinematics_kernel._solve(singular, rng.normal(size=6))
 
 
 def test_fk_refuses_a_solution_on_the_other_crank_branch(geometry: Geometry) -> None:
