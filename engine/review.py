@@ -356,8 +356,10 @@ class Retime:
 
 RETIME_STEP = 1.25
 """Each round stretches a troubled segment at least this much more."""
-RETIME_ROUNDS = 16
-"""Rounds before `retime` gives up (1.25¹⁶ ≈ 35 times longer)."""
+RETIME_ROUNDS = 24
+"""Rounds before `retime` gives up."""
+RETIME_PATIENCE = 3
+"""Rounds in a row without fewer warnings or troubled samples before `retime` gives up."""
 
 
 def retime(
@@ -372,27 +374,30 @@ def retime(
     A segment's new length follows from its trouble: at least `RETIME_STEP` longer, and long
     enough to bring its peak wheel speed under the motor's limit (speed scales as 1/stretch).
     Segments without trouble keep their timing, so the authored rhythm stays where it can.
-    Stops early when a round changes nothing (a `hold` step, say, which no stretch smooths).
+    Gives up after `RETIME_PATIENCE` rounds in a row that help nothing (a `hold` step, say,
+    which no stretch smooths), returning the best timing it found.
     """
     geometry = geometry or Geometry.default()
     current = first if first is not None else review(motion, geometry, plant=plant)
     factors = np.ones(len(motion.times_s) - 1)
-    rounds = 0
-    while current.warnings and rounds < RETIME_ROUNDS:
-        stretch, trouble = _segment_stretch(motion.stretched(factors), current)
+    stretch, trouble = _segment_stretch(motion, current)
+    best = (len(current.warnings), trouble, factors, current)
+    rounds = stale = 0
+    while current.warnings and rounds < RETIME_ROUNDS and stale < RETIME_PATIENCE:
         longer = factors * stretch
         if not (stretch > 1.0).any() or motion.stretched(longer).duration_s > MAX_DURATION_S:
             break
-        candidate = review(motion.stretched(longer), geometry, plant=plant, rate_hz=current.rate_hz)
+        factors = longer
+        current = review(motion.stretched(factors), geometry, plant=plant, rate_hz=current.rate_hz)
         rounds += 1
+        stretch, trouble = _segment_stretch(motion.stretched(factors), current)
         # A step (a `hold` into another pose) troubles the same samples however long the
-        # segments around it: stop when a round helps nothing, and keep the better timing.
-        if (
-            candidate.warnings
-            and _segment_stretch(motion.stretched(longer), candidate)[1] >= trouble
-        ):
-            break
-        factors, current = longer, candidate
+        # segments around it: give up after a few rounds that help nothing, keeping the best.
+        if (len(current.warnings), trouble) < best[:2]:
+            best, stale = (len(current.warnings), trouble, factors, current), 0
+        else:
+            stale += 1
+    _, _, factors, current = best
     return Retime(
         motion=motion.stretched(factors),
         review=current,

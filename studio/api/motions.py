@@ -1,0 +1,203 @@
+"""The motion library over HTTP: list, read, save, delete, review and retime motions.
+
+A motion's version is its `Motion.sha256`, sent as the ETag. A save or delete may name the
+version it started from (an ``If-Match`` header, or ``base_sha256``); when another save came
+first it gets 409 with the current version's hash, instead of overwriting it.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Header, Path, Query, Request, Response
+from fastapi.responses import JSONResponse
+from pydantic import BaseModel, Field
+
+from studio.api.deps import studio_of
+from studio.motion_file import MotionModel
+from studio.store import NAME_RE
+
+router = APIRouter(prefix="/api/motions", tags=["motions"])
+
+MotionName = Annotated[
+    str,
+    Path(
+        pattern=NAME_RE.pattern,
+        max_length=64,
+        description="The motion's name: 1 to 64 letters, digits, '-' or '_'.",
+    ),
+]
+IfMatch = Annotated[
+    str | None,
+    Header(description="Save or delete only if the saved version has this hash (the ETag)."),
+]
+BaseSha = Annotated[
+    str | None,
+    Query(
+        pattern=r"^[0-9a-f]{64}$|^$",
+        description="Like If-Match; an empty value means the motion must not exist yet.",
+    ),
+]
+
+
+class MotionEntry(BaseModel):
+    """One motion of the library."""
+
+    name: str
+    description: str
+    duration_s: float
+    keyframes: int
+    loop: bool
+    sha256: str
+    approved: bool
+    warnings: int = Field(description="Warnings of its review (saturation, tracking, speed).")
+    reviewed_at_s: float | None = Field(description="When it was reviewed, Unix time.")
+
+
+class Saved(BaseModel):
+    name: str
+    sha256: str
+    created: bool
+
+
+class ReviewSummary(BaseModel):
+    """The review of a motion: the same fields as `ixi-studio review --json`."""
+
+    name: str
+    approved: bool
+    samples: int
+    duration_s: float
+    first_infeasible_s: float | None
+    reason: str | None
+    failed_counts: dict[str, int]
+    pos_err_p95_mm: float | None
+    pos_err_max_mm: float | None
+    rot_err_p95_deg: float | None
+    rot_err_max_deg: float | None
+    saturation_fraction: float
+    saturation_fraction_per_wheel: list[float]
+    peak_wheel_speed_rad_s: float
+    peak_wheel_acceleration_rad_s2: float
+    noise_duty_rms_pct: float
+    sha256: str
+    geometry_fingerprint: str
+    plant: str
+    warnings: list[str]
+
+
+class RetimeResult(BaseModel):
+    motion: dict[str, Any] = Field(description="The retimed ixi-motion/1 document.")
+    sha256: str
+    added_s: float
+    duration_s: float
+    cleared: bool
+    warnings: list[str]
+    factors: list[float] = Field(description="How many times longer each segment became.")
+    applied: bool
+
+
+@router.get("")
+def list_motions(request: Request) -> list[MotionEntry]:
+    """Every motion with its verdict (reviewed on first listing, then from the cache)."""
+    studio = studio_of(request)
+    entries = []
+    for name in studio.store.names():
+        stored = studio.store.get(name)
+        review = studio.review(stored.motion)
+        m = stored.motion
+        entries.append(
+            MotionEntry(
+                name=name,
+                description=m.description,
+                duration_s=m.duration_s,
+                keyframes=len(m.times_s),
+                loop=m.loop,
+                sha256=stored.sha256,
+                approved=review.approved,
+                warnings=len(review.warnings),
+                reviewed_at_s=studio.reviewed_at(stored.sha256),
+            )
+        )
+    return entries
+
+
+@router.get("/{name}", responses={404: {"description": "No such motion."}})
+def get_motion(name: MotionName, request: Request, response: Response) -> dict[str, Any]:
+    """The ixi-motion/1 document; its hash in the ETag header."""
+    stored = studio_of(request).store.get(name)
+    response.headers["ETag"] = f'"{stored.sha256}"'
+    return stored.motion.to_dict()
+
+
+@router.put(
+    "/{name}",
+    responses={409: {"description": "The motion changed since the given version."}},
+)
+def put_motion(
+    name: MotionName,
+    body: MotionModel,
+    request: Request,
+    response: Response,
+    if_match: IfMatch = None,
+    base_sha256: BaseSha = None,
+) -> Saved:
+    """Save the document as ``name`` (its own ``name`` field is replaced by the path's)."""
+    studio = studio_of(request)
+    base = _base(if_match, base_sha256)
+    existed = studio.store.current_sha256(name) is not None
+    saved = studio.save(name, body.to_motion(), base_sha256=base, origin="api")
+    response.headers["ETag"] = f'"{saved.sha256}"'
+    response.status_code = 200 if existed else 201
+    return Saved(name=name, sha256=saved.sha256, created=not existed)
+
+
+@router.delete("/{name}", status_code=204, responses={404: {}, 409: {}})
+def delete_motion(
+    name: MotionName, request: Request, if_match: IfMatch = None, base_sha256: BaseSha = None
+) -> Response:
+    studio_of(request).delete(name, base_sha256=_base(if_match, base_sha256), origin="api")
+    return Response(status_code=204)
+
+
+@router.post("/{name}/review", responses={404: {}})
+def review_motion(name: MotionName, request: Request) -> ReviewSummary:
+    """Review the saved motion (from the cache when this version was reviewed)."""
+    studio = studio_of(request)
+    review = studio.review(studio.store.get(name).motion)
+    return ReviewSummary.model_validate(review.summary())
+
+
+@router.post("/{name}/retime", responses={404: {}, 409: {}})
+def retime_motion(
+    name: MotionName,
+    request: Request,
+    apply: Annotated[bool, Query(description="Save the retimed motion over this one.")] = False,
+) -> RetimeResult:
+    """Stretch the segments that saturate or track badly until the warnings clear."""
+    studio = studio_of(request)
+    stored = studio.store.get(name)
+    done = studio.retime(stored.motion)
+    if apply:
+        studio.save(name, done.motion, base_sha256=stored.sha256, origin="api")
+    return RetimeResult(
+        motion=done.motion.to_dict(),
+        sha256=done.motion.sha256(),
+        added_s=done.added_s,
+        duration_s=done.motion.duration_s,
+        cleared=done.cleared,
+        warnings=list(done.review.warnings),
+        factors=[float(f) for f in done.factors],
+        applied=apply,
+    )
+
+
+def _base(if_match: str | None, base_sha256: str | None) -> str | None:
+    if if_match is not None:
+        return if_match.strip().removeprefix("W/").strip('"')
+    return base_sha256
+
+
+def conflict_response(name: str, message: str, current: str | None) -> JSONResponse:
+    return JSONResponse(
+        status_code=409, content={"detail": message, "name": name, "current_sha256": current}
+    )

@@ -1,0 +1,76 @@
+"""A real uvicorn server on a free loopback port, over a copy of part of the library."""
+
+from __future__ import annotations
+
+import contextlib
+import shutil
+import socket
+import threading
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pytest
+import uvicorn
+from fastapi import FastAPI
+
+from studio.api import create_app
+from studio.service import Studio
+
+LIBRARY = Path(__file__).parents[3] / "trajectories"
+COPIED = ("nod-yes", "shake-no", "breathing-idle")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port: int = s.getsockname()[1]
+        return port
+
+
+@dataclass
+class Served:
+    url: str
+    studio: Studio
+    app: FastAPI
+
+
+@contextlib.contextmanager
+def serve(app: FastAPI) -> Iterator[str]:
+    """Run ``app`` under uvicorn in a thread on a free port; yields its base URL."""
+    port = free_port()
+    config = uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", lifespan="on")
+    server = uvicorn.Server(config)
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 20
+    while not server.started:
+        if time.monotonic() > deadline or not thread.is_alive():
+            raise RuntimeError("uvicorn did not start")
+        time.sleep(0.02)
+    try:
+        yield f"http://127.0.0.1:{port}"
+    finally:
+        server.should_exit = True
+        thread.join(10)
+
+
+def library_copy(folder: Path) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    for name in COPIED:
+        shutil.copy(LIBRARY / f"{name}.json", folder / f"{name}.json")
+    return folder
+
+
+@pytest.fixture
+def served(tmp_path: Path) -> Iterator[Served]:
+    studio = Studio(library_copy(tmp_path / "library"))
+    app = create_app(studio)
+    with serve(app) as url:
+        yield Served(url, studio, app)
+
+
+def make_app(tmp_path: Path, **options: Any) -> FastAPI:
+    return create_app(Studio(library_copy(tmp_path / "library")), **options)
