@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import os
 import shutil
 import socket
 import threading
@@ -16,6 +17,9 @@ import pytest
 import uvicorn
 from fastapi import FastAPI
 
+from engine.geometry import Geometry
+from engine.workspace_table import THESIS_GRID
+from studio import workspace_cache
 from studio.api import create_app
 from studio.service import Studio
 
@@ -74,3 +78,28 @@ def served(tmp_path: Path) -> Iterator[Served]:
 
 def make_app(tmp_path: Path, **options: Any) -> FastAPI:
     return create_app(Studio(library_copy(tmp_path / "library")), **options)
+
+
+@pytest.fixture(scope="session")
+def table_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    """A user cache holding the thesis-grid table, built once for the session (~10 s on two
+    cores): the workspace routes answer 503 until a table is ready."""
+    folder = tmp_path_factory.mktemp("workspace-cache")
+    before = os.environ.get(workspace_cache.CACHE_ENV)
+    os.environ[workspace_cache.CACHE_ENV] = str(folder)
+    with workspace_cache.default_executor(2) as pool:
+        workspace_cache.load_or_build(Geometry.default(), THESIS_GRID, executor=pool)
+    yield folder
+    if before is None:
+        os.environ.pop(workspace_cache.CACHE_ENV, None)
+    else:
+        os.environ[workspace_cache.CACHE_ENV] = before
+
+
+@pytest.fixture
+def served_with_table(tmp_path: Path, table_cache: Path) -> Iterator[Served]:
+    studio = Studio(library_copy(tmp_path / "library"))
+    studio.ensure_table(build=False)
+    app = create_app(studio)
+    with serve(app) as url:
+        yield Served(url, studio, app)

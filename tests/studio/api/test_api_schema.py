@@ -1,0 +1,32 @@
+"""schemathesis against the API's own OpenAPI schema: no input makes a 5xx.
+
+The schema is loaded from the app in-process (ASGI): schemathesis 4.32's lazy pytest fixture
+uses a pytest attribute that pytest 9 removed, and its eager form needs the app at import.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import schemathesis
+from hypothesis import HealthCheck, settings
+from schemathesis.checks import not_a_server_error
+
+from studio.api import create_app
+from studio.service import Studio
+from tests.studio.api.conftest import library_copy
+
+_LIBRARY = tempfile.TemporaryDirectory(prefix="ixi-schema-library-")
+APP = create_app(Studio(library_copy(Path(_LIBRARY.name))))
+# The event stream never ends by itself: it has its own test.
+SCHEMA = schemathesis.openapi.from_asgi("/openapi.json", APP).exclude(path="/api/events")
+
+
+@SCHEMA.parametrize()
+@settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck))
+def test_no_input_makes_a_server_error(case: Any, table_cache: Path) -> None:
+    # table_cache puts the thesis table in the user cache: without it /api/workspace answers
+    # 503 (by design, while the table builds), which this test would count as a server error.
+    case.call_and_validate(checks=[not_a_server_error])
