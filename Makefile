@@ -7,6 +7,10 @@ BIN := $(VENV)/bin
 # The stamp is newer than pyproject.toml once the project and its test extras are installed.
 STAMP := $(VENV)/.installed
 
+# Debian's chromium drives the browser tests (Playwright, never `playwright install`).
+CHROMIUM := /usr/bin/chromium
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+
 .PHONY: studio test lint typecheck pytest bench figures clean
 
 $(STAMP): pyproject.toml
@@ -15,6 +19,10 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test,distributed,docs]'
 	touch $(STAMP)
+
+$(CHROMIUM):
+	@echo "Installing Debian's chromium for the browser tests"
+	$(SUDO) apt-get install -y -q chromium || ($(SUDO) apt-get update -q && $(SUDO) apt-get install -y -q chromium)
 
 ## studio: set up and start what the studio has so far (the robot profile, the CLI, the review).
 studio: $(STAMP)
@@ -37,7 +45,7 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/mypy
 
-pytest: $(STAMP)
+pytest: $(STAMP) $(CHROMIUM)
 	$(BIN)/pytest
 
 ## bench: the speed figures of docs/performance.md.

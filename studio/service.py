@@ -8,6 +8,7 @@ Thread-safe: request handlers, viser callbacks and the link's thread call it con
 from __future__ import annotations
 
 import threading
+import time
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -56,7 +57,7 @@ class Studio:
         self.store = MotionStore(library)
         self.geometry = geometry or Geometry.default()
         self.plant = plant
-        self._reviews: OrderedDict[tuple[str, str, str], Review] = OrderedDict()
+        self._reviews: OrderedDict[tuple[str, str, str], tuple[Review, float]] = OrderedDict()
         self._reviews_lock = threading.Lock()
         self._listeners: list[Callable[[Change], None]] = []
         self._listeners_lock = threading.Lock()
@@ -103,16 +104,25 @@ class Studio:
             cached = self._reviews.get(key)
             if cached is not None:
                 self._reviews.move_to_end(key)
-                return cached
+                return cached[0]
         result = review(motion, self.geometry, plant=self.plant)
         with self._reviews_lock:
-            self._reviews[key] = result
+            self._reviews[key] = (result, time.time())
             while len(self._reviews) > REVIEWS_KEPT:
                 self._reviews.popitem(last=False)
         return result
 
     def cached_review(self, motion_sha256: str) -> Review | None:
         """The review of the motion with this hash, if one was made; never computes."""
+        found = self._cached(motion_sha256)
+        return None if found is None else found[0]
+
+    def reviewed_at(self, motion_sha256: str) -> float | None:
+        """When the motion with this hash was reviewed (seconds since the epoch), or None."""
+        found = self._cached(motion_sha256)
+        return None if found is None else found[1]
+
+    def _cached(self, motion_sha256: str) -> tuple[Review, float] | None:
         key = (motion_sha256, self.geometry.fingerprint(), self.plant)
         with self._reviews_lock:
             return self._reviews.get(key)
