@@ -297,8 +297,13 @@ class Motion:
         )
 
     def sha256(self) -> str:
-        """SHA-256 (hex) of `canonical_json`'s UTF-8 bytes: keys reviews and approvals."""
-        return hashlib.sha256(self.canonical_json().encode("utf-8")).hexdigest()
+        """SHA-256 (hex) of `canonical_json`'s UTF-8 bytes: keys reviews and approvals.
+        Computed once: a motion is immutable (frozen, read-only arrays)."""
+        cached: str | None = self.__dict__.get("_sha256")
+        if cached is None:
+            cached = hashlib.sha256(self.canonical_json().encode("utf-8")).hexdigest()
+            object.__setattr__(self, "_sha256", cached)
+        return cached
 
     # --- time ----------------------------------------------------------------------------------
 

@@ -9,7 +9,9 @@ docs/review.md says what each figure means and where its threshold comes from.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -149,7 +151,11 @@ class Review:
 
     def summary(self) -> dict[str, object]:
         """The review as plain JSON types: what `ixi-studio review --json` prints per file and
-        the API returns."""
+        the API returns (a fresh copy each call: the figures are computed once)."""
+        return copy.deepcopy(self._summary)
+
+    @functools.cached_property
+    def _summary(self) -> dict[str, object]:
         return {
             "name": self.name,
             "approved": self.approved,

@@ -57,6 +57,8 @@ class Studio:
         self.store = MotionStore(library)
         self.geometry = geometry or Geometry.default()
         self.plant = plant
+        self.fingerprint = self.geometry.fingerprint()
+        """The profile's fingerprint, computed once: it keys every cached review."""
         self._reviews: OrderedDict[tuple[str, str, str], tuple[Review, float]] = OrderedDict()
         self._reviews_lock = threading.Lock()
         self._listeners: list[Callable[[Change], None]] = []
@@ -99,7 +101,7 @@ class Studio:
 
     def review(self, motion: Motion) -> Review:
         """The review of ``motion``, from the cache when this exact motion was reviewed."""
-        key = (motion.sha256(), self.geometry.fingerprint(), self.plant)
+        key = (motion.sha256(), self.fingerprint, self.plant)
         with self._reviews_lock:
             cached = self._reviews.get(key)
             if cached is not None:
@@ -123,7 +125,7 @@ class Studio:
         return None if found is None else found[1]
 
     def _cached(self, motion_sha256: str) -> tuple[Review, float] | None:
-        key = (motion_sha256, self.geometry.fingerprint(), self.plant)
+        key = (motion_sha256, self.fingerprint, self.plant)
         with self._reviews_lock:
             return self._reviews.get(key)
 

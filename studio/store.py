@@ -82,6 +82,8 @@ class MotionStore:
         self.folder.mkdir(parents=True, exist_ok=True)
         self.history_kept = history_kept
         self._locks: dict[str, threading.Lock] = {}
+        self._parsed: dict[str, tuple[tuple[int, int, int], StoredMotion]] = {}
+        self._parsed_lock = threading.Lock()
         self._locks_guard = threading.Lock()
 
     def path(self, name: str) -> Path:
@@ -94,11 +96,21 @@ class MotionStore:
     def get(self, name: str) -> StoredMotion:
         path = self.path(name)
         try:
-            modified = path.stat().st_mtime
+            status = path.stat()
         except FileNotFoundError:
             raise MotionNotFoundError(f"no motion named {name!r} in {self.folder}") from None
+        # A file is parsed once per version: a save renames a new inode into place, so the
+        # (inode, size, mtime) key changes with every save, by this process or another.
+        key = (status.st_ino, status.st_size, status.st_mtime_ns)
+        with self._parsed_lock:
+            cached = self._parsed.get(name)
+        if cached is not None and cached[0] == key:
+            return cached[1]
         motion = load_motion(path)
-        return StoredMotion(motion, motion.sha256(), path, modified)
+        stored = StoredMotion(motion, motion.sha256(), path, status.st_mtime)
+        with self._parsed_lock:
+            self._parsed[name] = (key, stored)
+        return stored
 
     def current_sha256(self, name: str) -> str | None:
         """The saved version's hash, or None when there is no such motion."""

@@ -33,7 +33,7 @@ def info(request: Request) -> dict[str, Any]:
             "numpy": np.__version__,
             "fastapi": metadata.version("fastapi"),
         },
-        "profile": {"name": studio.geometry.name, "fingerprint": studio.geometry.fingerprint()},
+        "profile": {"name": studio.geometry.name, "fingerprint": studio.fingerprint},
         "plant": studio.plant,
         "library": {"folder": str(studio.store.folder), "motions": len(studio.store.names())},
         "workspace_table": {"state": state, "progress": progress, "error": error or None},

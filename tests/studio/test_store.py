@@ -137,3 +137,12 @@ def test_kill_9_during_saves_never_leaves_a_broken_file(tmp_path: Path) -> None:
     leftovers = [p for p in tmp_path.rglob("*.tmp")]
     # A kill between mkstemp and rename leaves a hidden temporary file, never a broken motion.
     assert all(p.name.startswith(".") for p in leftovers)
+
+
+def test_a_save_by_another_store_is_seen_at_once(tmp_path: Path) -> None:
+    # Parsed files are cached by (inode, size, mtime): another process's save replaces the inode.
+    mine, theirs = MotionStore(tmp_path), MotionStore(tmp_path)
+    mine.put("wave", _motion(x_mm=1.0))
+    assert mine.get("wave").sha256 == _motion(x_mm=1.0).sha256()
+    theirs.put("wave", _motion(x_mm=2.0))
+    assert mine.get("wave").sha256 == _motion(x_mm=2.0).sha256()
