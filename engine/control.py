@@ -268,13 +268,7 @@ def simulate(
     refs = _checked_references(references)
     name = _checked_plant_name(plant)
     rate = _checked_rate(rate_hz)
-    if not (isinstance(timestamp_order, int) and 0 <= timestamp_order <= 4):
-        raise ControlError(f"timestamp_order = {timestamp_order!r}: must be an integer in [0, 4]")
-    if not (isinstance(timestamp_events, int) and timestamp_order < timestamp_events <= 64):
-        raise ControlError(
-            f"timestamp_events = {timestamp_events!r}: must be an integer in "
-            f"[timestamp_order + 1 = {timestamp_order + 1}, 64]"
-        )
+    _check_estimator(timestamp_events, timestamp_order)
     batch, n_samples = refs.shape[0], refs.shape[1]
     gains = _checked_per_wheel(
         "gain_spread",
@@ -292,17 +286,9 @@ def simulate(
     channels = batch * N_WHEELS
     # (B, M, 6) → (M, B·6): one column per wheel of every motion.
     ref_cols = np.ascontiguousarray(refs.transpose(1, 0, 2).reshape(n_samples, channels))
-    theta_cols = theta0.reshape(channels)
+    theta_cols = np.ascontiguousarray(theta0.reshape(channels))
     gain_cols = np.ascontiguousarray(gains.reshape(channels))
-    r0 = ref_cols[0]
-    step = ENCODER_STEP_RAD
-    m0 = quantize(theta_cols)
-    ctrl_x0 = design.controller.steady(r0 - m0)
-    ff_x0 = design.feedforward.steady(np.zeros_like(r0) if design.feedforward_differenced else r0)
-    # Plant input v = gain·duty; the state that holds θ0 is the nominal one for v = θ0 / P(0).
-    plant_x0 = np.ascontiguousarray(
-        np.outer(theta_cols * design.hold_pct_per_rad, design.plant_hold)
-    )
+    ctrl_x0, ff_x0, plant_x0 = _initial_states(design, ref_cols[0], theta_cols)
 
     angles = np.empty((n_samples, channels))
     measured = np.empty((n_samples, channels))
@@ -310,7 +296,7 @@ def simulate(
     saturated = np.empty((n_samples, channels), dtype=np.bool_)
     control_kernel.run_loop(
         ref_cols,
-        np.ascontiguousarray(theta_cols),
+        theta_cols,
         gain_cols,
         design.controller.A,
         design.controller.B,
@@ -330,7 +316,7 @@ def simulate(
         design.plant_f,
         plant_x0,
         1.0 / rate,
-        step,
+        ENCODER_STEP_RAD,
         SPEED_LIMIT_RAD_S / rate,
         DUTY_LIMIT_PCT,
         bool(timestamping),
@@ -350,12 +336,124 @@ def simulate(
     )
 
 
+@dataclass(frozen=True)
+class LoopStep:
+    """One sample of the six wheel loops: row k of a `Simulation`, each (6,)."""
+
+    angles: FloatArray
+    """True wheel angles at this sample, rad (before the plant advances)."""
+    measured: FloatArray
+    """What the controller saw, rad."""
+    duty: FloatArray
+    """Duty in percent after saturation, held until the next sample."""
+    saturated: BoolArray
+    """True where the unsaturated command exceeded ±`DUTY_LIMIT_PCT`."""
+
+
+class WheelLoop:
+    """The six wheel loops of `simulate`, stepped one sample at a time: a real-time controller.
+
+    ``WheelLoop(r0, ...)`` starts at rest exactly as ``simulate(references, ...)`` does with
+    ``references[0] == r0``, and ``step(references[k])`` for k = 0, 1, ... returns row k of that
+    simulation, bit for bit: both run the same compiled kernel on the same discretised systems.
+    The options are `simulate`'s; the gain spread is one (6,) vector.
+    """
+
+    def __init__(
+        self,
+        first_references: object,
+        plant: str = "integrating",
+        feedforward: bool = True,
+        timestamping: bool = False,
+        gain_spread: object = None,
+        rate_hz: float = RATE_HZ,
+        initial_angles: object = None,
+        timestamp_events: int = TIMESTAMP_EVENTS,
+        timestamp_order: int = TIMESTAMP_ORDER,
+    ) -> None:
+        r_first = _checked_wheel_vector("first_references", first_references)
+        self._rate_hz = _checked_rate(rate_hz)
+        _check_estimator(timestamp_events, timestamp_order)
+        self._design = _design(_checked_plant_name(plant), self._rate_hz)
+        self._feedforward = bool(feedforward)
+        self._timestamping = bool(timestamping)
+        self._order = timestamp_order
+        gains = DEFAULT_GAIN_SPREAD if gain_spread is None else gain_spread
+        self._gains = _checked_per_wheel("gain_spread", gains, 1, positive=True)[0].copy()
+        theta = (
+            r_first.copy()
+            if initial_angles is None
+            else _checked_per_wheel("initial_angles", initial_angles, 1)[0].copy()
+        )
+        self._xc, self._xf, self._xz = _initial_states(self._design, r_first, theta)
+        self._theta: FloatArray = theta
+        self._counts = np.floor(theta / ENCODER_STEP_RAD + 0.5)
+        capacity = max(timestamp_events, 1)
+        self._event_t = np.zeros((N_WHEELS, capacity))
+        self._event_x = np.zeros((N_WHEELS, capacity))
+        self._head = np.zeros(N_WHEELS, dtype=np.int64)
+        self._stored = np.zeros(N_WHEELS, dtype=np.int64)
+        self._fitted = np.zeros(N_WHEELS, dtype=np.bool_)
+        self._t_ref = np.zeros(N_WHEELS)
+        self._x_ref = np.zeros(N_WHEELS)
+        self._coef = np.zeros((N_WHEELS, timestamp_order + 1))
+        # Before the first sample the reference was r0: the differenced feedforward starts at 0.
+        self._r_prev = r_first
+        self._k = 0
+
+    @property
+    def samples(self) -> int:
+        """Samples stepped so far."""
+        return self._k
+
+    @property
+    def angles(self) -> FloatArray:
+        """(6,) the true wheel angles now, rad: where the next `step` starts."""
+        return self._theta.copy()
+
+    def step(self, references: object) -> LoopStep:
+        """Run one sample towards the wheel-angle references (6,) rad; the plant advances."""
+        row = np.ascontiguousarray(_checked_wheel_vector("references", references)[np.newaxis])
+        out = np.empty((4, 1, N_WHEELS))
+        saturated = np.empty((1, N_WHEELS), dtype=np.bool_)
+        d = self._design
+        control_kernel.advance(
+            row, self._k, self._r_prev, self._gains,
+            d.controller.A, d.controller.B, d.controller.C, d.controller.D,
+            d.feedforward.A, d.feedforward.B, d.feedforward.C, d.feedforward.D,
+            self._feedforward, d.feedforward_differenced,
+            d.plant_a, d.plant_b, d.plant_e, d.plant_f,
+            1.0 / self._rate_hz, ENCODER_STEP_RAD, SPEED_LIMIT_RAD_S / self._rate_hz,
+            DUTY_LIMIT_PCT, self._timestamping, self._order,
+            self._xc, self._xf, self._xz, self._theta, self._counts,
+            self._event_t, self._event_x, self._head, self._stored, self._fitted,
+            self._t_ref, self._x_ref, self._coef,
+            out[0], out[1], out[2], saturated,
+        )  # fmt: skip
+        self._k += 1
+        return LoopStep(
+            angles=out[0, 0], measured=out[1, 0], duty=out[2, 0], saturated=saturated[0]
+        )
+
+
 def _unflattened(cols: npt.NDArray[_S], batch: int, single: bool) -> npt.NDArray[_S]:
     """(M, B·6) columns back to (B, M, 6), or (M, 6) for a single motion."""
     if single:
         return cols
     n_samples = cols.shape[0]
     return np.ascontiguousarray(cols.reshape(n_samples, batch, N_WHEELS).transpose(1, 0, 2))
+
+
+def _initial_states(
+    design: _Design, r0: FloatArray, theta0: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Controller, feedforward and plant states (K, n) at rest: the wheels at `theta0` (K,),
+    the controller settled on its first error r0 − count(θ0), the feedforward on r0."""
+    ctrl_x0 = design.controller.steady(r0 - quantize(theta0))
+    ff_x0 = design.feedforward.steady(np.zeros_like(r0) if design.feedforward_differenced else r0)
+    # Plant input v = gain·duty; the state that holds θ0 is the nominal one for v = θ0 / P(0).
+    plant_x0 = np.ascontiguousarray(np.outer(theta0 * design.hold_pct_per_rad, design.plant_hold))
+    return ctrl_x0, ff_x0, plant_x0
 
 
 def quantize(angles: object) -> FloatArray:
@@ -582,6 +680,28 @@ def _checked_plant_name(name: object) -> str:
 
 def _as_plant(model: str | Plant) -> Plant:
     return model if isinstance(model, Plant) else plant(model)
+
+
+def _checked_wheel_vector(name: str, values: object) -> FloatArray:
+    """Six finite wheel values (6,) as a fresh float64 array."""
+    try:
+        array = np.array(values, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise ControlError(f"{name} must be a numeric array: {error}") from None
+    if array.shape != (N_WHEELS,):
+        raise ControlError(f"{name} must have shape (6,), got {array.shape}")
+    _check_finite(name, array)
+    return array
+
+
+def _check_estimator(timestamp_events: int, timestamp_order: int) -> None:
+    if not (isinstance(timestamp_order, int) and 0 <= timestamp_order <= 4):
+        raise ControlError(f"timestamp_order = {timestamp_order!r}: must be an integer in [0, 4]")
+    if not (isinstance(timestamp_events, int) and timestamp_order < timestamp_events <= 64):
+        raise ControlError(
+            f"timestamp_events = {timestamp_events!r}: must be an integer in "
+            f"[timestamp_order + 1 = {timestamp_order + 1}, 64]"
+        )
 
 
 def _check_finite(name: str, array: FloatArray) -> None:

@@ -205,11 +205,7 @@ def run_loop(
     plant state is the velocity model's state; the angle advances by the exact ZOH integral of
     the velocity over the step, clipped to ±`max_step_rad`. Initial states come in (K, n).
     """
-    n_samples, n_channels = references.shape
-    # Literal loop bounds: LLVM unrolls the tiny matrix-vector products.
-    n = STATES
-    # Time outside, channels inside: each sample's channels are independent, so their
-    # dependency chains overlap in the CPU instead of running one long chain after another.
+    n_channels = references.shape[1]
     xc = ctrl_x0.copy()
     xf = ff_x0.copy()
     xz = plant_x0.copy()
@@ -217,7 +213,6 @@ def run_loop(
     counts = np.empty(n_channels)
     for ch in range(n_channels):
         counts[ch] = count_of(theta[ch], step_rad)
-    tmp = np.empty(n)
     capacity = max(n_events, 1)
     event_t = np.zeros((n_channels, capacity))
     event_x = np.zeros((n_channels, capacity))
@@ -227,9 +222,78 @@ def run_loop(
     t_ref = np.zeros(n_channels)
     x_ref = np.zeros(n_channels)
     coef = np.zeros((n_channels, order + 1))
+    # Before the first sample the reference was r_0: the differenced feedforward starts at 0.
+    r_prev = references[0].copy()
+    advance(
+        references, 0, r_prev, gains,
+        ctrl_a, ctrl_b, ctrl_c, ctrl_d, ff_a, ff_b, ff_c, ff_d, use_ff, ff_differenced,
+        plant_a, plant_b, plant_e, plant_f, dt_s, step_rad, max_step_rad, duty_limit_pct,
+        timestamping, order,
+        xc, xf, xz, theta, counts, event_t, event_x, head, stored, fitted, t_ref, x_ref, coef,
+        angles, measured, duty, saturated,
+    )  # fmt: skip
+
+
+@_jit
+def advance(
+    references: FloatArray,
+    k0: int,
+    r_prev: FloatArray,
+    gains: FloatArray,
+    ctrl_a: FloatArray,
+    ctrl_b: FloatArray,
+    ctrl_c: FloatArray,
+    ctrl_d: float,
+    ff_a: FloatArray,
+    ff_b: FloatArray,
+    ff_c: FloatArray,
+    ff_d: float,
+    use_ff: bool,
+    ff_differenced: bool,
+    plant_a: FloatArray,
+    plant_b: FloatArray,
+    plant_e: FloatArray,
+    plant_f: float,
+    dt_s: float,
+    step_rad: float,
+    max_step_rad: float,
+    duty_limit_pct: float,
+    timestamping: bool,
+    order: int,
+    xc: FloatArray,
+    xf: FloatArray,
+    xz: FloatArray,
+    theta: FloatArray,
+    counts: FloatArray,
+    event_t: FloatArray,
+    event_x: FloatArray,
+    head: npt.NDArray[np.int64],
+    stored: npt.NDArray[np.int64],
+    fitted: BoolArray,
+    t_ref: FloatArray,
+    x_ref: FloatArray,
+    coef: FloatArray,
+    angles: FloatArray,
+    measured: FloatArray,
+    duty: FloatArray,
+    saturated: BoolArray,
+) -> None:
+    """Advance every channel by the M samples of `references` (M, K), from sample index `k0`.
+
+    The loop's state lives in the arrays from `xc` to `coef`, updated in place, and `r_prev`
+    (K,) is the reference of the sample before `k0`: `run_loop` runs all samples in one call,
+    `engine.control.WheelLoop` one sample a call, through this same code, so that the two
+    agree bit for bit.
+    """
+    n_samples, n_channels = references.shape
+    # Literal loop bounds: LLVM unrolls the tiny matrix-vector products.
+    n = STATES
+    tmp = np.empty(n)
     normal = np.empty((order + 1, order + 1))
+    # Time outside, channels inside: each sample's channels are independent, so their
+    # dependency chains overlap in the CPU instead of running one long chain after another.
     for k in range(n_samples):
-        t_s = k * dt_s
+        t_s = (k0 + k) * dt_s
         for ch in range(n_channels):
             th = theta[ch]
             raw = counts[ch] * step_rad
@@ -249,8 +313,8 @@ def run_loop(
             for i in range(n):
                 xc[ch, i] = tmp[i]
             if use_ff:
-                # The differenced form takes r_k − r_(k−1); before the first sample, r was r_0.
-                rf = r - references[k - 1 if k > 0 else 0, ch] if ff_differenced else r
+                # The differenced form takes r_k − r_(k−1).
+                rf = r - (references[k - 1, ch] if k > 0 else r_prev[ch]) if ff_differenced else r
                 command += ff_d * rf
                 for i in range(n):
                     command += ff_c[i] * xf[ch, i]
@@ -295,6 +359,9 @@ def run_loop(
                 x_ref[ch] = x0
             theta[ch] = th_next
             counts[ch] = c_next
+    if n_samples > 0:
+        for ch in range(n_channels):
+            r_prev[ch] = references[n_samples - 1, ch]
 
 
 @_jit

@@ -14,6 +14,7 @@ from engine import IxiError, forward, ik_approx, inverse, jacobian
 from engine.ik_export import c_header
 from studio.cli_common import CliError, emit_json, geometry_of, six_numbers
 from studio.cli_review import review_command
+from studio.cli_robot import push_command, twin_command
 from studio.cli_workspace import workspace
 
 THESIS_P95_POSITION_MM = 1.0
@@ -258,6 +259,8 @@ def fk(ctx: click.Context, angles: tuple[str, ...], deg: bool, as_json: bool) ->
 
 cli.add_command(workspace)
 cli.add_command(review_command)
+cli.add_command(twin_command)
+cli.add_command(push_command)
 
 
 def main(argv: list[str] | None = None) -> None:

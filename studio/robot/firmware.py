@@ -1,0 +1,395 @@
+"""The robot controller's side of the protocol, one 2 ms tick at a time: queue, states, wheel loop.
+
+This is what the MBED's firmware does, without its clock or its UART: `Twin` feeds it the frames
+it receives and calls `tick` 500 times a second. It runs the wheel loops with
+`engine.control.WheelLoop`, the same plant models the review simulates. docs/protocol.md
+("The robot's side") describes the states, the queue, the watchdog and the stops.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from engine.control import LoopStep, WheelLoop, quantize
+from engine.geometry import N_WHEELS
+from studio.robot.messages import (
+    DUTY_UNIT_PCT,
+    NO_SEQUENCE,
+    SETPOINT_UNIT_RAD,
+    Ack,
+    Begin,
+    ErrorCode,
+    EStop,
+    Heartbeat,
+    Hello,
+    Info,
+    Message,
+    MessageType,
+    Nak,
+    Setpoints,
+    Start,
+    State,
+    Stop,
+    Telemetry,
+)
+from studio.robot.protocol import CONTROL_RATE_HZ, PROTOCOL_VERSION, TELEMETRY_DIVIDER, Received
+
+FloatArray = npt.NDArray[np.float64]
+
+WATCHDOG_TICKS = 50
+"""100 ms without a valid frame while loading or running and the robot stops by itself."""
+STOP_TICKS = 50
+"""The stop ramp decelerates the references to rest in 100 ms, which leaves the loop another
+100 ms to settle within the promised 200 ms."""
+
+
+@dataclass(frozen=True)
+class FirmwareConfig:
+    """What the firmware is built with."""
+
+    capacity_setpoints: int = 512
+    """Queue length: 1.02 s of setpoints, 6 KB of int16 on the MBED's 64 KB of RAM."""
+    firmware_id: str = "ixi-twin/1"
+    plant: str = "integrating"
+    """The plant model the twin's wheels follow (`engine.control.PLANTS`)."""
+    timestamping: bool = False
+    """Feed back the chapter-8 time-stamped estimate instead of the raw count."""
+    gain_spread: tuple[float, ...] | None = None
+    """Per-wheel plant gains (None: `engine.control.DEFAULT_GAIN_SPREAD`)."""
+
+
+@dataclass(frozen=True)
+class TickRecord:
+    """What one control sample did: the twin's log of execution."""
+
+    tick: int
+    state: State
+    run_id: int
+    executed_seq: int | None
+    """The setpoint executed at this tick; None while holding, stopping or starved."""
+    setpoint: tuple[int, ...] | None
+    """Its six wire values, exactly as received."""
+    reference_rad: FloatArray
+    """(6,) the loop's reference at this tick."""
+    step: LoopStep
+    """The loop's true and measured angles, duty and saturation at this tick."""
+
+
+@dataclass
+class _Run:
+    """The current run's queue and counters (mutable: the firmware's RAM)."""
+
+    run_id: int
+    total: int
+    next_seq: int = 0
+    executed_seq: int = NO_SEQUENCE
+    underruns: int = 0
+    starved: bool = False
+
+
+class Firmware:
+    """The controller: answers frames, queues setpoints, runs the loop one tick at a time."""
+
+    def __init__(
+        self,
+        fingerprint: str,
+        wheel_limits_rad: tuple[float, float],
+        initial_angles_rad: object,
+        config: FirmwareConfig | None = None,
+    ) -> None:
+        self.config = config or FirmwareConfig()
+        self.fingerprint = fingerprint
+        low, high = wheel_limits_rad
+        # Setpoints are rounded to the wire unit, so the limits are too: π/2 travels as 31416.
+        self._limit_units = (
+            int(np.rint(low / SETPOINT_UNIT_RAD)),
+            int(np.rint(high / SETPOINT_UNIT_RAD)),
+        )
+        self._limits_rad = (low, high)
+        angles = np.array(initial_angles_rad, dtype=np.float64).reshape(N_WHEELS)
+        self._loop: WheelLoop
+        self._reference: FloatArray
+        """The loop's reference: the setpoint executing, the stop ramp, or the hold."""
+        self._previous_reference: FloatArray
+        self._restart_loop(angles)
+        self.tick = 0
+        """Control samples run since power-up: the robot's clock."""
+        self.state = State.IDLE
+        self.error = ErrorCode.NONE
+        self.crc_errors = 0
+        self._run = _Run(run_id=0, total=0)
+        self._queue: deque[tuple[int, tuple[int, ...], FloatArray]] = deque()
+        self._last_frame_tick = 0
+        self._ramp: FloatArray | None = None
+        self._ramp_index = 0
+        self._after_ramp = (State.IDLE, ErrorCode.NONE)
+        self._clamped: FloatArray | None = None
+        self._last: TickRecord | None = None
+
+    # --- frames -----------------------------------------------------------------------------
+
+    def receive(self, item: Received) -> list[Message]:
+        """Handle one frame taken off the wire; returns the answers to send."""
+        message = item.message
+        if message is None:
+            if item.error in (ErrorCode.CRC, ErrorCode.OVERSIZE):
+                self.crc_errors += 1
+            # A NAK at once lets the host resend now instead of at its timeout.
+            code = ErrorCode.CRC if item.error == ErrorCode.OVERSIZE else item.error
+            return [self._nak(item.refused_type, code)]
+        self._last_frame_tick = self.tick
+        match message:
+            case Hello(nonce=nonce):
+                return [self._info(nonce)]
+            case Heartbeat():
+                return []
+            case Begin():
+                return [self._begin(message)]
+            case Setpoints():
+                return [self._setpoints(message)]
+            case Start(run_id=run_id):
+                return [self._start(run_id)]
+            case Stop():
+                self._stop()
+                return [self._ack(MessageType.STOP)]
+            case EStop():
+                self._estop()
+                return [self._ack(MessageType.ESTOP)]
+        # Robot-to-host messages have no business arriving here.
+        return [self._nak(int(message.TYPE), ErrorCode.MALFORMED)]
+
+    def _info(self, nonce: int) -> Info:
+        return Info(
+            nonce=nonce,
+            protocol_version=PROTOCOL_VERSION,
+            capacity_setpoints=self.config.capacity_setpoints,
+            rate_hz=CONTROL_RATE_HZ,
+            telemetry_divider=TELEMETRY_DIVIDER,
+            setpoint_unit_urad=round(SETPOINT_UNIT_RAD * 1e6),
+            firmware_id=self.config.firmware_id,
+            fingerprint=self.fingerprint,
+        )
+
+    def _begin(self, message: Begin) -> Ack | Nak:
+        run = self._run
+        if self.state in (State.LOADING, State.RUNNING) and message.run_id == run.run_id:
+            # A BEGIN resent because its ACK was lost: the run goes on as it is.
+            return self._ack(MessageType.BEGIN)
+        if self.state in (State.RUNNING, State.STOPPING):
+            return self._nak(int(MessageType.BEGIN), ErrorCode.BAD_STATE)
+        if self.state == State.ESTOPPED and self._clamped is not None:
+            # Power the drive again, at rest where the wheels were clamped.
+            self._restart_loop(self._clamped)
+            self._clamped = None
+        self._run = _Run(run_id=message.run_id, total=message.total_setpoints)
+        self._queue.clear()
+        self.state = State.LOADING
+        self.error = ErrorCode.NONE
+        return self._ack(MessageType.BEGIN)
+
+    def _setpoints(self, message: Setpoints) -> Ack | Nak:
+        run = self._run
+        kind = int(MessageType.SETPOINTS)
+        if self.state not in (State.LOADING, State.RUNNING):
+            return self._nak(kind, ErrorCode.BAD_STATE)
+        if message.run_id != run.run_id:
+            return self._nak(kind, ErrorCode.RUN_ID)
+        first, count = message.first_seq, message.count
+        if first > run.next_seq:
+            return self._nak(kind, ErrorCode.GAP)
+        values = message.array()
+        low, high = self._limit_units
+        if (values < low).any() or (values > high).any() or first + count > run.total:
+            return self._nak(kind, ErrorCode.SETPOINT_RANGE)
+        # Setpoints before next_seq are queued or executed already: a resent frame adds only
+        # what is new, so no setpoint ever runs twice.
+        skip = run.next_seq - first
+        fresh = values[skip:]
+        if len(self._queue) + len(fresh) > self.config.capacity_setpoints:
+            return self._nak(kind, ErrorCode.BUFFER_FULL)
+        for offset, row in enumerate(fresh):
+            seq = run.next_seq + offset
+            self._queue.append((seq, tuple(int(v) for v in row), row * SETPOINT_UNIT_RAD))
+        run.next_seq += len(fresh)
+        return self._ack(MessageType.SETPOINTS)
+
+    def _start(self, run_id: int) -> Ack | Nak:
+        kind = int(MessageType.START)
+        if run_id != self._run.run_id:
+            return self._nak(kind, ErrorCode.RUN_ID)
+        if self.state == State.LOADING:
+            self.state = State.RUNNING
+        elif self.state != State.RUNNING:
+            return self._nak(kind, ErrorCode.BAD_STATE)
+        return self._ack(MessageType.START)
+
+    def _stop(self) -> None:
+        if self.state == State.RUNNING:
+            self._begin_ramp(State.IDLE, ErrorCode.NONE)
+        elif self.state == State.LOADING:
+            self._queue.clear()
+            self.state = State.IDLE
+
+    def _estop(self) -> None:
+        if self.state != State.ESTOPPED:
+            # The drive goes off between two samples: the wheels clamp where they are now.
+            self._clamped = self._loop.angles
+        self._queue.clear()
+        self._ramp = None
+        self.state = State.ESTOPPED
+        self.error = ErrorCode.ESTOP
+
+    def _ack(self, kind: MessageType) -> Ack:
+        run = self._run
+        return Ack(int(kind), run.run_id, run.next_seq, len(self._queue))
+
+    def _nak(self, kind: int, code: ErrorCode) -> Nak:
+        run = self._run
+        return Nak(kind, int(code), run.run_id, run.next_seq, len(self._queue))
+
+    # --- the control sample -----------------------------------------------------------------
+
+    def step(self) -> tuple[TickRecord, Telemetry | None]:
+        """Run one control sample; the telemetry frame when this tick sends one."""
+        run = self._run
+        if (
+            self.state in (State.LOADING, State.RUNNING)
+            and self.tick - self._last_frame_tick >= WATCHDOG_TICKS
+        ):
+            if self.state == State.RUNNING:
+                self._begin_ramp(State.HOLDING, ErrorCode.WATCHDOG)
+            else:
+                self._queue.clear()
+                self.state = State.HOLDING
+                self.error = ErrorCode.WATCHDOG
+        executed: int | None = None
+        setpoint: tuple[int, ...] | None = None
+        state = self.state
+        if state == State.RUNNING:
+            if self._queue:
+                executed, setpoint, self._reference = self._queue.popleft()
+                run.executed_seq = executed
+                run.starved = False
+                if executed == run.total - 1:
+                    self.state = State.IDLE
+            elif not run.starved:
+                # Starved: hold the last setpoint until more arrive, and count it once.
+                run.underruns += 1
+                run.starved = True
+        elif state == State.STOPPING and self._ramp is not None:
+            self._reference = self._ramp[self._ramp_index]
+            self._ramp_index += 1
+            if self._ramp_index == len(self._ramp):
+                self._ramp = None
+                self.state, self.error = self._after_ramp
+        if self._clamped is not None:
+            zeros = np.zeros(N_WHEELS)
+            loop_step = LoopStep(
+                angles=self._clamped.copy(),
+                measured=quantize(self._clamped),
+                duty=zeros,
+                saturated=np.zeros(N_WHEELS, dtype=np.bool_),
+            )
+            self._reference = loop_step.measured
+        else:
+            loop_step = self._loop.step(self._reference)
+        record = TickRecord(
+            tick=self.tick,
+            state=state,
+            run_id=run.run_id,
+            executed_seq=executed,
+            setpoint=setpoint,
+            reference_rad=self._reference,
+            step=loop_step,
+        )
+        telemetry = self._telemetry(record) if self.tick % TELEMETRY_DIVIDER == 0 else None
+        self._previous_reference = self._reference
+        self._last = record
+        self.tick += 1
+        return record, telemetry
+
+    def _telemetry(self, record: TickRecord) -> Telemetry:
+        run = self._run
+        step = record.step
+        bits = sum(1 << i for i in range(N_WHEELS) if step.saturated[i])
+        return Telemetry(
+            tick=record.tick & 0xFFFF_FFFF,
+            run_id=run.run_id,
+            state=int(self.state),
+            error=int(self.error),
+            executed_seq=run.executed_seq,
+            next_seq=run.next_seq,
+            buffer_level=len(self._queue),
+            underruns=run.underruns & 0xFFFF,
+            crc_errors=self.crc_errors & 0xFFFF,
+            saturated=bits,
+            flags=0,
+            measured=_units(step.measured / SETPOINT_UNIT_RAD),
+            reference=_units(record.reference_rad / SETPOINT_UNIT_RAD),
+            duty=_units(step.duty / DUTY_UNIT_PCT),
+        )
+
+    def _begin_ramp(self, then: State, error: ErrorCode) -> None:
+        """Decelerate from the reference's current speed to rest in `STOP_TICKS`.
+
+        The speed v0 falls along a smoothstep, so the reference's acceleration starts and ends
+        at 0; it travels v0·T/2 more, blended onto the nearest encoder count, where the loop
+        has an exact equilibrium (docs/control.md), and stays within the wheels' range.
+        """
+        dt_s = 1.0 / CONTROL_RATE_HZ
+        duration_s = STOP_TICKS * dt_s
+        r0 = self._reference
+        v0 = (r0 - self._previous_reference) / dt_s
+        end = r0 + v0 * duration_s / 2
+        target = np.clip(quantize(end), *self._limits_rad)
+        tau = np.arange(1, STOP_TICKS + 1)[:, None] / STOP_TICKS
+        travel = v0 * duration_s * (tau - tau**3 + tau**4 / 2)
+        blend = (target - end) * (3 * tau**2 - 2 * tau**3)
+        self._ramp = np.clip(r0 + travel + blend, *self._limits_rad)
+        self._ramp_index = 0
+        self._after_ramp = (then, error)
+        self._queue.clear()
+        self.state = State.STOPPING
+        if error != ErrorCode.NONE:
+            self.error = error
+
+    def _restart_loop(self, angles: FloatArray) -> None:
+        """A loop at rest at the true `angles`, holding their count (what the encoder says)."""
+        self._reference = quantize(angles)
+        self._previous_reference = self._reference
+        self._loop = WheelLoop(
+            self._reference,
+            plant=self.config.plant,
+            timestamping=self.config.timestamping,
+            gain_spread=self.config.gain_spread,
+            initial_angles=angles,
+        )
+
+    # --- what the twin reads ----------------------------------------------------------------
+
+    @property
+    def run_id(self) -> int:
+        return self._run.run_id
+
+    @property
+    def buffer_level(self) -> int:
+        return len(self._queue)
+
+    @property
+    def angles_rad(self) -> FloatArray:
+        """(6,) the true wheel angles now."""
+        return self._clamped.copy() if self._clamped is not None else self._loop.angles
+
+    @property
+    def last(self) -> TickRecord | None:
+        """The latest tick's record."""
+        return self._last
+
+
+def _units(values: FloatArray) -> tuple[int, int, int, int, int, int]:
+    a, b, c, d, e, f = (int(v) for v in np.clip(np.rint(values), -32768, 32767))
+    return a, b, c, d, e, f

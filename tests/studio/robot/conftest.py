@@ -1,0 +1,105 @@
+"""Shared parts of the robot-link tests: the twin in its own process, its log, small motions."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from engine.motion import Interpolation, Motion
+from studio.robot.twin import read_log
+
+EXE = Path(sys.executable).parent / "ixi-studio"
+
+
+class TwinProcess:
+    """`ixi-studio twin ...` in a process of its own, with its log in a temporary folder."""
+
+    def __init__(self, folder: Path, *args: str, profile: Path | None = None) -> None:
+        self.log_path = folder / f"twin-{time.monotonic_ns()}.log"
+        root = ["--profile", str(profile)] if profile else []
+        self.process = subprocess.Popen(
+            [str(EXE), *root, "twin", *args, "--log", str(self.log_path)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        self._url: str | None = None
+
+    @property
+    def url(self) -> str:
+        """The first line the twin prints: its URL or device path (waits for it)."""
+        if self._url is None:
+            assert self.process.stdout is not None
+            line = self.process.stdout.readline().strip()
+            if not line:
+                self.stop()
+                raise RuntimeError(f"the twin did not start: {self.stderr()}")
+            self._url = line
+        return self._url
+
+    def log(self) -> list[dict[str, Any]]:
+        return read_log(self.log_path)
+
+    def wait_log(
+        self, condition: Callable[[list[dict[str, Any]]], bool], timeout_s: float = 10.0
+    ) -> list[dict[str, Any]]:
+        """The log once ``condition`` holds for it (the twin flushes every 100 ms)."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            entries = self.log()
+            if condition(entries) or time.monotonic() > deadline:
+                return entries
+            time.sleep(0.05)
+
+    def stderr(self) -> str:
+        return self.process.stderr.read() if self.process.stderr else ""
+
+    def stop(self) -> None:
+        if self.process.poll() is None:
+            self.process.terminate()
+            try:
+                self.process.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+        for stream in (self.process.stdout, self.process.stderr):
+            if stream is not None:
+                stream.close()
+
+
+@pytest.fixture(scope="module")
+def twin_factory(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Callable[..., TwinProcess]]:
+    """Start twins for a test module (they start in parallel: `url` waits for one); all stop
+    when the module is done."""
+    folder = tmp_path_factory.mktemp("twin")
+    started: list[TwinProcess] = []
+
+    def start(*args: str, profile: Path | None = None) -> TwinProcess:
+        twin = TwinProcess(folder, *args, profile=profile)
+        started.append(twin)
+        return twin
+
+    yield start
+    for twin in started:
+        twin.stop()
+
+
+def executed(log: list[dict[str, Any]], run_id: int) -> tuple[list[int], np.ndarray]:
+    """The sequence numbers and setpoints (wire units) a run executed, in order."""
+    ticks = [e for e in log if e["event"] == "tick" and e["run_id"] == run_id and "seq" in e]
+    return [e["seq"] for e in ticks], np.array([e["setpoint"] for e in ticks]).reshape(-1, 6)
+
+
+def gentle(duration_s: float = 1.2, name: str = "gentle") -> Motion:
+    """A small nod out and back, minimum-jerk, approved with no warning."""
+    half = duration_s / 2
+    poses = np.array([[0, 0, 0, 0, 0, 0], [0.5, 0, 1.0, 0.08, 0, 0.05], [0, 0, 0, 0, 0, 0]])
+    return Motion(name, np.array([0.0, half, duration_s]), poses,
+                  (Interpolation.MINIMUM_JERK,) * 3)  # fmt: skip

@@ -1,0 +1,129 @@
+"""`ixi-studio push` and `ixi-studio twin` as real processes: JSON, refusals, Ctrl-C."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from engine.motion import Motion
+from studio.motion_file import save_motion
+from studio.robot.recording import load_recording
+
+from .conftest import EXE, TwinProcess, gentle
+
+PUSH_FIELDS = {
+    "sent", "acked", "retransmits", "underruns", "crc_errors", "duration_s",
+    "max_tracking_error_rad", "result",
+}  # fmt: skip
+"""The fields the issue promises for `push --json`."""
+PATIENT = ("--link-timeout", "1")
+"""A loaded machine can starve the twin's process for more than the default 150 ms; these tests
+are not about the link timeout (test_link_transports measures it)."""
+
+
+def run(*args: str | Path, timeout_s: float = 60) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [str(EXE), *map(str, args)], capture_output=True, text=True, timeout=timeout_s
+    )
+
+
+@pytest.fixture(scope="module")
+def twin(twin_factory: Callable[..., TwinProcess]) -> TwinProcess:
+    return twin_factory("--tcp", "127.0.0.1:0")
+
+
+def test_push_json_reports_the_run_and_saves_the_recording_beside_the_motion(
+    twin: TwinProcess, tmp_path: Path
+) -> None:
+    path = save_motion(gentle(), tmp_path / "gentle.json")
+    done = run("push", path, "--port", twin.url, "--json", *PATIENT)
+    assert done.returncode == 0, done.stderr
+    report = json.loads(done.stdout)
+    assert set(report) >= PUSH_FIELDS
+    assert report["result"] == "completed"
+    assert report["sent"] == report["acked"] == report["executed"] == 601
+    assert report["underruns"] == 0 and 0 < report["max_tracking_error_rad"] < 0.02
+    recording = load_recording(tmp_path / "recordings" / "gentle.json")
+    assert report["recording"] == str(tmp_path / "recordings" / "gentle.json")
+    assert recording.result == "completed" and len(recording.t_s) > 100
+    assert recording.commanded_rad.shape == recording.measured_rad.shape == (len(recording.t_s), 6)
+    assert np.abs(recording.tracking_error_rad).max() == pytest.approx(
+        report["max_tracking_error_rad"], abs=0.01
+    )
+
+
+def test_push_refuses_an_unapproved_motion_in_one_line_with_exit_1(tmp_path: Path) -> None:
+    far = Motion.create("too-far", [0, 1], [[0] * 6, [10, 0, 0, 0, 0, 0]], ["linear"] * 2)
+    path = save_motion(far, tmp_path / "too-far.json")
+    done = run("push", path, "--port", "socket://127.0.0.1:9")  # nothing is opened
+    assert done.returncode == 1
+    assert done.stderr == (
+        "ixi-studio: refused: motion 'too-far' is not approved: t = 0.802 s: support tube 1 "
+        "leaves its hole in the ring by 0.02 mm\n"
+    )
+    assert done.stdout == ""
+
+
+def test_push_refuses_a_robot_with_another_profile(twin: TwinProcess, tmp_path: Path) -> None:
+    profile = (Path(__file__).parents[3] / "engine" / "robots" / "ixi_play.toml").read_text()
+    other = tmp_path / "other.toml"
+    other.write_text(profile.replace("thickness_mm = 2.0", "thickness_mm = 2.1"))
+    path = save_motion(gentle(), tmp_path / "gentle.json")
+    done = run("--profile", other, "push", path, "--port", twin.url, "--json", *PATIENT)
+    assert done.returncode == 1
+    assert json.loads(done.stdout)["result"] == "refused"
+    assert done.stderr.startswith(
+        f"ixi-studio: refused: {twin.url}: the robot's profile fingerprint"
+    )
+    assert done.stderr.count("\n") == 1
+
+
+def test_push_to_a_port_that_cannot_be_opened_exits_2(tmp_path: Path) -> None:
+    path = save_motion(gentle(), tmp_path / "gentle.json")
+    done = run("push", path, "--port", str(tmp_path / "no-such-tty"))
+    assert done.returncode == 2
+    assert done.stderr.startswith(f"ixi-studio: error: port '{tmp_path / 'no-such-tty'}' cannot")
+    done = run("push", path, "--port", "loop://")
+    assert done.returncode == 2
+    assert done.stderr.endswith("ixi-studio: error: loop://: the port sends back what it is sent "
+                                "(loop://?): no robot answers on it\n")  # fmt: skip
+
+
+def test_ctrl_c_stops_the_robot_smoothly_and_exits_130(twin: TwinProcess, tmp_path: Path) -> None:
+    path = save_motion(gentle(4.0, "long"), tmp_path / "long.json")
+    started = _starts(twin)
+    process = subprocess.Popen(
+        [str(EXE), "push", str(path), "--port", twin.url, "--json", *PATIENT],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    # Interrupt once the robot runs: the twin's log shows its START.
+    twin.wait_log(lambda log: _starts(twin, log) > started, timeout_s=30)
+    time.sleep(0.3)
+    process.send_signal(signal.SIGINT)
+    out, err = process.communicate(timeout=30)
+    assert process.returncode == 130, err
+    report = json.loads(out)
+    assert report["result"] == "stopped" and report["executed"] < report["setpoints"]
+    assert "stopping (Ctrl-C again: e-stop)" in err
+    stop = twin.wait_log(lambda log: any(e.get("type") == "STOP" for e in log))
+    assert any(e.get("type") == "STOP" for e in stop)
+
+
+def _starts(twin: TwinProcess, log: list[dict[str, object]] | None = None) -> int:
+    entries = twin.log() if log is None else log
+    return sum(e["event"] == "frame" and e.get("type") == "START" for e in entries)
+
+
+def test_twin_needs_exactly_one_transport() -> None:
+    done = run("twin")
+    assert done.returncode == 2
+    assert done.stderr == "ixi-studio: error: give exactly one of --tcp HOST:PORT and --pty\n"
