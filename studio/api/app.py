@@ -16,7 +16,9 @@ from fastapi.staticfiles import StaticFiles
 
 from engine.errors import IxiError
 from studio.api import events, motions, system, workspace
+from studio.api import robot as robot_routes
 from studio.motion_file import MAX_FILE_BYTES
+from studio.robot_control import RobotControl
 from studio.service import Studio
 from studio.store import MotionNotFoundError, StoreConflictError
 
@@ -40,7 +42,7 @@ class Part(Protocol):
 
 def create_app(
     studio: Studio,
-    robot: Any = None,
+    robot: RobotControl | None = None,
     parts: Iterable[Part] = (),
     token: str | None = None,
     cors_origins: Iterable[str] = (),
@@ -49,12 +51,12 @@ def create_app(
 ) -> FastAPI:
     """The API over ``studio``, with the robot link ``robot`` (None: robot routes answer 503).
 
-    ``parts`` (and ``robot``, if it has start/close) are started in the app's lifespan and
+    ``parts`` (and ``robot``) are started in the app's lifespan and
     closed on shutdown, the robot first, so that it is stopped before anything else goes.
     With ``token`` every request must carry ``Authorization: Bearer TOKEN`` (or ``?token=``,
     for pages opened from a link); without it the service should bind only to loopback.
     """
-    opened = [*parts, *([robot] if hasattr(robot, "start") else [])]
+    opened: list[Part] = [*parts, *([robot] if robot is not None else [])]
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -77,7 +79,7 @@ def create_app(
     app.state.studio = studio
     app.state.robot = robot
     app.state.editor_url = editor_url
-    for module in (system, motions, workspace, events):
+    for module in (system, motions, workspace, events, robot_routes):
         app.include_router(module.router)
     _add_error_handlers(app)
     origins = list(cors_origins)

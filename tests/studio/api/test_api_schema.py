@@ -7,21 +7,38 @@ uses a pytest attribute that pytest 9 removed, and its eager form needs the app 
 from __future__ import annotations
 
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import pytest
 import schemathesis
 from hypothesis import HealthCheck, settings
 from schemathesis.checks import not_a_server_error
 
 from studio.api import create_app
+from studio.robot_control import RobotControl
 from studio.service import Studio
 from tests.studio.api.conftest import library_copy
 
 _LIBRARY = tempfile.TemporaryDirectory(prefix="ixi-schema-library-")
-APP = create_app(Studio(library_copy(Path(_LIBRARY.name))))
-# The event stream never ends by itself: it has its own test.
-SCHEMA = schemathesis.openapi.from_asgi("/openapi.json", APP).exclude(path="/api/events")
+_STUDIO = Studio(library_copy(Path(_LIBRARY.name)))
+_ROBOT = RobotControl(_STUDIO, "twin")
+APP = create_app(_STUDIO, robot=_ROBOT)
+# The event streams never end by themselves: each has its own test.
+SCHEMA = (
+    schemathesis.openapi.from_asgi("/openapi.json", APP)
+    .exclude(path="/api/events")
+    .exclude(path="/api/robot/telemetry")
+)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def robot() -> Iterator[RobotControl]:
+    """The twin, connected for the whole module (the ASGI transport runs no lifespan)."""
+    _ROBOT.start()
+    yield _ROBOT
+    _ROBOT.close()
 
 
 @SCHEMA.parametrize()

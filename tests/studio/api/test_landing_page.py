@@ -1,0 +1,63 @@
+"""The landing page in a real browser (Debian's chromium): the library, play, the robot's state."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from studio.api import create_app
+from studio.robot_control import RobotControl
+from studio.service import Studio
+from tests.studio.api.conftest import library_copy, serve
+
+CHROMIUM = Path("/usr/bin/chromium")
+FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+
+pytestmark = [
+    pytest.mark.browser,
+    pytest.mark.skipif(not CHROMIUM.exists(), reason="Debian's chromium is not installed"),
+]
+
+
+@pytest.fixture
+def page_url(tmp_path: Path) -> Iterator[str]:
+    studio = Studio(library_copy(tmp_path / "library"))
+    with serve(create_app(studio, robot=RobotControl(studio, "twin"))) as url:
+        yield url
+
+
+def test_the_page_lists_the_library_and_plays_a_motion(page_url: str) -> None:
+    from playwright.sync_api import expect, sync_playwright
+
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=FLAGS)
+        try:
+            page = browser.new_page()
+            page.goto(page_url + "/")
+            rows = page.locator("#motions tr[data-name]")
+            expect(rows).to_have_count(3, timeout=20_000)
+            nod = page.locator('#motions tr[data-name="nod-yes"]')
+            expect(nod.locator(".verdict")).to_have_text("approved")
+            expect(page.locator("#robot-state")).to_have_text("idle", timeout=10_000)
+            play = page.get_by_role("button", name="Play nod-yes")
+            expect(play).to_be_enabled(timeout=10_000)
+            play.click()
+            expect(page.locator("#robot-message")).to_have_text("Playing nod-yes.")
+            # The state follows the twin: it loads the approach, then runs the motion.
+            expect(page.locator("#robot-state")).to_have_text("running", timeout=10_000)
+            expect(page.locator("#robot-motion")).to_have_text("nod-yes")
+            page.get_by_role("button", name="Stop", exact=True).click()
+            expect(page.locator("#robot-state")).to_have_text("idle", timeout=10_000)
+        finally:
+            browser.close()
