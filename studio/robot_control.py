@@ -161,6 +161,7 @@ class RobotControl:
                 "sent": status.sent,
                 "executed": status.executed,
                 "total": status.total,
+                "approach_setpoints": status.approach_setpoints,
                 "retransmits": status.retransmits,
                 "underruns": status.underruns,
             }

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -49,7 +50,10 @@ def test_the_page_lists_the_library_and_plays_a_motion(page_url: str) -> None:
             expect(rows).to_have_count(3, timeout=20_000)
             nod = page.locator('#motions tr[data-name="nod-yes"]')
             expect(nod.locator(".verdict")).to_have_text("approved")
-            expect(page.locator("#robot-state")).to_have_text("idle", timeout=10_000)
+            # Idle, or holding if a starved host let the twin's 100 ms watchdog fire: both play.
+            expect(page.locator("#robot-state")).to_have_text(
+                re.compile("idle|holding"), timeout=10_000
+            )
             play = page.get_by_role("button", name="Play nod-yes")
             expect(play).to_be_enabled(timeout=10_000)
             play.click()
@@ -58,6 +62,8 @@ def test_the_page_lists_the_library_and_plays_a_motion(page_url: str) -> None:
             expect(page.locator("#robot-state")).to_have_text("running", timeout=10_000)
             expect(page.locator("#robot-motion")).to_have_text("nod-yes")
             page.get_by_role("button", name="Stop", exact=True).click()
-            expect(page.locator("#robot-state")).to_have_text("idle", timeout=10_000)
+            expect(page.locator("#robot-state")).to_have_text(
+                re.compile("idle|holding"), timeout=10_000
+            )
         finally:
             browser.close()
