@@ -19,10 +19,11 @@ from engine.review import review
 from studio.cli_common import CliError, emit_json, geometry_of
 from studio.motion_file import load_motion
 from studio.robot.errors import HandshakeError, LinkLostError, NoRobotError, RefusedError
-from studio.robot.firmware import FirmwareConfig
+from studio.robot.firmware import WATCHDOG_TICKS, FirmwareConfig
 from studio.robot.link import LINK_TIMEOUT_S, RobotLink
 from studio.robot.playback import Playback
 from studio.robot.ports import available_ports
+from studio.robot.protocol import CONTROL_RATE_HZ
 from studio.robot.recording import recording_path, save_recording
 from studio.robot.stream import Outcome, PlayResult
 from studio.robot.twin import Twin, TwinConfig
@@ -103,6 +104,13 @@ POLL_S = 0.05
 )
 @click.option("--seed", type=int, help="Seed of the fault injection.")
 @click.option("--firmware-id", default="ixi-twin/1", show_default=True)
+@click.option(
+    "--watchdog-ms",
+    type=click.IntRange(10, 10_000),
+    default=round(1000 * WATCHDOG_TICKS / CONTROL_RATE_HZ),
+    show_default=True,
+    help="Hold when no valid frame arrives for this long (the robot's is 100 ms).",
+)
 @click.pass_context
 def twin_command(
     ctx: click.Context,
@@ -120,6 +128,7 @@ def twin_command(
     start_pose: tuple[float, ...] | None,
     seed: int | None,
     firmware_id: str,
+    watchdog_ms: int,
 ) -> None:
     """Run a simulated IXI-Play controller until Ctrl-C: the first line of output is the URL
     (`socket://HOST:PORT`) or device path to give `push --port`."""
@@ -142,6 +151,7 @@ def twin_command(
             firmware_id=firmware_id,
             plant=plant,
             timestamping=timestamping,
+            watchdog_ticks=max(1, round(watchdog_ms * CONTROL_RATE_HZ / 1000)),
         ),
         initial_angles_rad=angles,
         baud=baud,

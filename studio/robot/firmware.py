@@ -60,6 +60,10 @@ class FirmwareConfig:
     """Feed back the chapter-8 time-stamped estimate instead of the raw count."""
     gain_spread: tuple[float, ...] | None = None
     """Per-wheel plant gains (None: `engine.control.DEFAULT_GAIN_SPREAD`)."""
+    watchdog_ticks: int = WATCHDOG_TICKS
+    """Samples without a valid frame before the robot stops by itself. Only tests that are
+    not about the watchdog lengthen it, so that a host starved by a loaded machine does not
+    fail them; the robot's is 50 (100 ms)."""
 
 
 @dataclass(frozen=True)
@@ -258,7 +262,7 @@ class Firmware:
         run = self._run
         if (
             self.state in (State.LOADING, State.RUNNING)
-            and self.tick - self._last_frame_tick >= WATCHDOG_TICKS
+            and self.tick - self._last_frame_tick >= self.config.watchdog_ticks
         ):
             if self.state == State.RUNNING:
                 self._begin_ramp(State.HOLDING, ErrorCode.WATCHDOG)

@@ -50,11 +50,14 @@ def twins(
     other = tmp_path_factory.mktemp("profile") / "other.toml"
     profile = (Path(__file__).parents[3] / "engine" / "robots" / "ixi_play.toml").read_text()
     other.write_text(profile.replace("thickness_mm = 2.0", "thickness_mm = 2.1"))
+    # Twins whose test is not about the watchdog get a patient one: on a loaded machine the
+    # host's IO thread can be starved past 100 ms, which the robot rightly stops for.
+    patient = ("--watchdog-ms", "1000")
     return {
-        "pty": twin_factory("--pty"),
-        "tcp": twin_factory("--tcp", "127.0.0.1:0", "--start-pose", *START_POSE),
-        "drop": twin_factory("--tcp", "127.0.0.1:0", "--drop", "0.01", "--seed", "1"),
-        "corrupt": twin_factory("--pty", "--corrupt", "0.01", "--seed", "2"),
+        "pty": twin_factory("--pty", *patient),
+        "tcp": twin_factory("--tcp", "127.0.0.1:0", "--start-pose", *START_POSE, *patient),
+        "drop": twin_factory("--tcp", "127.0.0.1:0", "--drop", "0.01", "--seed", "1", *patient),
+        "corrupt": twin_factory("--pty", "--corrupt", "0.01", "--seed", "2", *patient),
         "disconnect": twin_factory("--pty", "--disconnect-after", "1.5"),
         "stall": twin_factory("--tcp", "127.0.0.1:0", "--stall-ms", "60"),
         "other": twin_factory("--tcp", "127.0.0.1:0", profile=other),
