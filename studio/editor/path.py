@@ -1,0 +1,121 @@
+"""The motion's path in the scene: the ring centre at every 500 Hz sample, coloured per sample
+(green feasible, amber caution, red infeasible), the keyframes as markers on it, and a legend."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import numpy.typing as npt
+import viser
+
+from studio.editor import meshes
+from studio.editor.derived import CAUTION, FEASIBLE, INFEASIBLE
+
+FloatArray = npt.NDArray[np.float64]
+UInt8Array = npt.NDArray[np.uint8]
+
+PALETTE = np.zeros((3, 3), dtype=np.uint8)
+PALETTE[FEASIBLE] = (34, 160, 70)
+PALETTE[CAUTION] = (240, 160, 0)
+PALETTE[INFEASIBLE] = (220, 30, 30)
+"""The path's colours by sample class (`studio.editor.derived`)."""
+MARKER_COLOR = (70, 70, 78)
+SELECTED_COLOR = (30, 110, 255)
+MARKER_RADIUS_MM = 0.55
+PATH_WIDTH_PX = 4.0
+
+LEGEND_HTML = """
+<div style="font-size: 0.8em; line-height: 1.6">
+<span style="color: rgb(34,160,70)">━━</span> feasible &nbsp;
+<span style="color: rgb(240,160,0)">━━</span> caution: a wheel saturates, or within 0.2 mm of
+the workspace's edge &nbsp;
+<span style="color: rgb(220,30,30)">━━</span> outside the workspace<br>
+<span style="color: rgb(70,70,78)">●</span> keyframe &nbsp;
+<span style="color: rgb(30,110,255)">●</span> selected (drag its gizmo) &nbsp;
+<span style="color: rgb(90,140,255)">▮</span> ghost: as the control loop would track it &nbsp;
+<span style="color: rgb(220,38,38)">▮</span> a part at its limit
+</div>
+"""
+
+
+def segments(poses: FloatArray) -> npt.NDArray[np.float32]:
+    """(M − 1, 2, 3) line segments between consecutive ring-centre positions, mm."""
+    p = poses[:, :3].astype(np.float32)
+    return np.stack([p[:-1], p[1:]], axis=1)
+
+
+def segment_colors(classes: UInt8Array) -> UInt8Array:
+    """(M − 1, 2, 3) each segment's end colours: the colour of the sample at that end."""
+    c = PALETTE[classes]
+    colors: UInt8Array = np.stack([c[:-1], c[1:]], axis=1)
+    return colors
+
+
+class PathView:
+    """The path, the keyframe markers and the click that selects a keyframe."""
+
+    def __init__(self, scene: viser.SceneApi, on_pick: Callable[[int], None]) -> None:
+        """``on_pick(k)`` runs on viser's event loop when keyframe k's marker is clicked: it
+        must only hand the index on."""
+        self._scene, self._on_pick = scene, on_pick
+        self.line = self._line(np.zeros((1, 2, 3), np.float32), np.zeros((1, 2, 3), np.uint8))
+        self._sphere = meshes.sphere(MARKER_RADIUS_MM, 6, 10)
+        self._markers: viser.BatchedMeshHandle | None = None
+        self._count = 0
+
+    def _line(
+        self, points: npt.NDArray[np.float32], colors: UInt8Array
+    ) -> viser.LineSegmentsHandle:
+        return self._scene.add_line_segments(
+            "/path", points, colors, thickness=PATH_WIDTH_PX, thickness_units="screen"
+        )
+
+    def show_path(self, poses: FloatArray, classes: UInt8Array) -> None:
+        """Points and colours for samples (M, 6); viser resends only the arrays that changed."""
+        points, colors = segments(poses), segment_colors(classes)
+        if points.shape != self.line.points.shape:
+            # The browser sizes a line's buffers when it is made: another sample count (another
+            # duration) needs a new node, or it draws the old count of segments.
+            self.line.remove()
+            self.line = self._line(points, colors)
+            return
+        self.line.points = points
+        self.line.colors = colors
+
+    def show_keyframes(self, positions: FloatArray, selected: int | None) -> None:
+        """Markers at the keyframes' positions (K, 3) mm, the selected one bigger and blue."""
+        count = len(positions)
+        colors = np.tile(np.array(MARKER_COLOR, dtype=np.uint8), (count, 1))
+        scales = np.ones(count)
+        if selected is not None and 0 <= selected < count:
+            colors[selected] = SELECTED_COLOR
+            scales[selected] = 1.8
+        if self._markers is None or count != self._count:
+            # A new instance count: a fresh node, so that positions, orientations and colours
+            # never reach the browser with different lengths.
+            if self._markers is not None:
+                self._markers.remove()
+            self._markers = self._scene.add_batched_meshes_simple(
+                "/keyframes",
+                self._sphere.vertices,
+                self._sphere.faces,
+                batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (count, 1)),
+                batched_positions=positions,
+                batched_scales=scales,
+                batched_colors=colors,
+                lod="off",
+                cast_shadow=False,
+                receive_shadow=False,
+            )
+            self._count = count
+
+            @self._markers.on_click
+            async def _(event: viser.SceneNodePointerEvent[viser.BatchedMeshHandle]) -> None:
+                if event.instance_index is not None:
+                    self._on_pick(int(event.instance_index))
+
+            return
+        self._markers.batched_positions = positions.astype(np.float32)
+        self._markers.batched_colors = colors
+        self._markers.batched_scales = scales.astype(np.float32)

@@ -1,0 +1,74 @@
+"""Fixtures of the editor's tests: a library in a temporary folder, a studio on it, a started
+editor and a headless client of it; and the ``browser`` marker."""
+
+from __future__ import annotations
+
+import shutil
+import socket
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from studio.editor import Editor
+from studio.editor.headless import HeadlessClient
+from studio.service import Studio
+
+LIBRARY = Path(__file__).resolve().parents[3] / "trajectories"
+MOTIONS = ("nod-yes", "shake-no", "xy-circle")
+"""Copied from the repository's library: the tests edit copies, never trajectories/."""
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line(
+        "markers",
+        "browser: drives the editor in Debian's headless chromium with Playwright "
+        "(skipped when /usr/bin/chromium is missing)",
+    )
+    # A tab whose browser has just gone may still assign a handle or two before viser runs
+    # the disconnect callback: viser warns, and the messages are dropped, as they should be.
+    config.addinivalue_line(
+        "filterwarnings", "ignore:Queued a .* on a closed connection:UserWarning"
+    )
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port: int = s.getsockname()[1]
+        return port
+
+
+@pytest.fixture
+def library(tmp_path: Path) -> Path:
+    folder = tmp_path / "library"
+    folder.mkdir()
+    for name in MOTIONS:
+        shutil.copy(LIBRARY / f"{name}.json", folder)
+    return folder
+
+
+@pytest.fixture
+def studio(library: Path) -> Studio:
+    return Studio(library)
+
+
+@pytest.fixture
+def editor(studio: Studio) -> Iterator[Editor]:
+    started = Editor(studio, port=free_port(), motion="nod-yes")
+    started.start()
+    yield started
+    started.stop()
+
+
+def connected(editor: Editor) -> HeadlessClient:
+    """A headless client of ``editor`` once its tab has drawn the path."""
+    client = HeadlessClient(editor.url)
+    client.wait(lambda s: "/path" in s.nodes and s.nodes["/path"].props["points"].size > 6, 30)
+    return client
+
+
+@pytest.fixture
+def client(editor: Editor) -> Iterator[HeadlessClient]:
+    with connected(editor) as c:
+        yield c
