@@ -24,16 +24,9 @@ $(CHROMIUM):
 	@echo "Installing Debian's chromium for the browser tests"
 	$(SUDO) apt-get install -y -q chromium || ($(SUDO) apt-get update -q && $(SUDO) apt-get install -y -q chromium)
 
-## studio: set up and start what the studio has so far (the robot profile, the CLI, the review).
+## studio: set up and start the studio (API, landing page, editor) on the embedded robot twin.
 studio: $(STAMP)
-	$(BIN)/ixi-studio info
-	@echo
-	@echo "The editor and the service arrive with later issues. Until then, try:"
-	@echo "  $(BIN)/ixi-studio ik 3 3 3 5 5 5 --deg"
-	@echo "  $(BIN)/ixi-studio fk 0.1 0.1 0.1 0.1 0.1 0.1"
-	@echo "  $(BIN)/ixi-studio ik validate"
-	@echo "  $(BIN)/ixi-studio workspace report --plot workspace-plots"
-	@echo "  $(BIN)/ixi-studio review trajectories/*.json --plot review-plots"
+	$(BIN)/ixi-studio serve
 
 ## test: lint, format check, type check and the test suite.
 test: lint typecheck pytest
@@ -53,6 +46,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_kinematics.py
 	$(BIN)/python benchmarks/bench_workspace.py
 	$(BIN)/python benchmarks/bench_review.py
+	$(BIN)/python benchmarks/bench_editor.py
 	$(BIN)/python benchmarks/bench_api.py
 	$(BIN)/python benchmarks/bench_link.py
 

@@ -15,6 +15,7 @@ from engine.ik_export import c_header
 from studio.cli_common import CliError, emit_json, geometry_of, six_numbers
 from studio.cli_review import review_command
 from studio.cli_robot import push_command, twin_command
+from studio.cli_serve import serve
 from studio.cli_workspace import workspace
 
 THESIS_P95_POSITION_MM = 1.0
@@ -261,6 +262,7 @@ cli.add_command(workspace)
 cli.add_command(review_command)
 cli.add_command(twin_command)
 cli.add_command(push_command)
+cli.add_command(serve)
 
 
 def main(argv: list[str] | None = None) -> None:

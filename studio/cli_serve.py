@@ -1,0 +1,143 @@
+"""`ixi-studio serve`: the studio service, the editor and the robot link in one process."""
+
+from __future__ import annotations
+
+import ipaddress
+import webbrowser
+from pathlib import Path
+from typing import Any
+
+import click
+import uvicorn
+
+from studio.api import create_app
+from studio.cli_common import CliError, geometry_of
+from studio.robot_control import TWIN, RobotControl
+from studio.service import Studio
+
+DEFAULT_LIBRARY = Path("trajectories")
+
+
+class _EditorPart:
+    """The viser editor as a part of the app's lifespan. It prints its URL once started: viser
+    moves to the next free port when the asked one is taken."""
+
+    def __init__(self, studio: Studio, robot: RobotControl | None, host: str, port: int) -> None:
+        from studio.editor.app import Editor  # viser only when the editor is wanted
+        from studio.editor_robot import EditorRobot
+
+        linked = None if robot is None else EditorRobot(robot)
+        self.editor = Editor(studio, host=host, port=port, robot=linked)
+        self.app: Any = None
+
+    def start(self) -> None:
+        self.editor.start()
+        if self.app is not None:
+            self.app.state.editor_url = self.url
+        click.echo(f"  editor        {self.url}")
+
+    def close(self) -> None:
+        self.editor.stop()
+
+    @property
+    def url(self) -> str:
+        return str(self.editor.url)
+
+
+class _Farewell:
+    """The first part started, so the last closed: says that everything shut down in order."""
+
+    def start(self) -> None:
+        pass
+
+    def close(self) -> None:
+        click.echo("Robot stopped, editor and link closed: IXI Motion Studio is done.")
+
+
+def _loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+@click.command("serve")
+@click.option("--robot", "robot_url", default=TWIN, show_default=True,
+              help="'twin' (a simulated robot in this process), a serial device, "
+                   "socket://host:port, or 'none'.")  # fmt: skip
+@click.option("--host", default="127.0.0.1", show_default=True, help="Address to bind.")
+@click.option("--port", default=8000, show_default=True, help="The API's and landing page's port.")
+@click.option("--editor-port", default=8080, show_default=True, help="The 3D editor's port.")
+@click.option("--no-editor", is_flag=True, help="Serve the API only.")
+@click.option(
+    "--library",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=DEFAULT_LIBRARY,
+    show_default=True,
+    help="The motion library folder.",
+)
+@click.option("--token", envvar="IXI_STUDIO_TOKEN",
+              help="Require 'Authorization: Bearer TOKEN' on every request (needed to bind "
+                   "anything but loopback). Also read from $IXI_STUDIO_TOKEN.")  # fmt: skip
+@click.option(
+    "--cors-origin",
+    "cors_origins",
+    multiple=True,
+    help="Allow browsers on this origin to call the API (repeatable; none by default).",
+)
+@click.option("--plant", type=click.Choice(["integrating", "identified"]), default="integrating",
+              show_default=True, help="The plant model of the reviews.")  # fmt: skip
+@click.option("--open", "open_browser", is_flag=True, help="Open the landing page in a browser.")
+@click.pass_context
+def serve(
+    ctx: click.Context,
+    robot_url: str,
+    host: str,
+    port: int,
+    editor_port: int,
+    no_editor: bool,
+    library: Path,
+    token: str | None,
+    cors_origins: tuple[str, ...],
+    plant: str,
+    open_browser: bool,
+) -> None:
+    """Start the studio: the REST API and landing page, the 3D editor and the robot link.
+
+    With no options it starts a twin of the robot in this process and connects to it. Ctrl-C
+    or SIGTERM stops the robot first, then closes everything.
+    """
+    if not _loopback(host) and not token:
+        raise CliError(
+            f"--host {host} exposes the studio beyond this machine: give --token TOKEN (or "
+            "$IXI_STUDIO_TOKEN) so that every request must carry it"
+        )
+    studio = Studio(library, geometry_of(ctx), plant=plant)
+    studio.ensure_table()  # loads from the cache, or builds in the background (~6 s)
+    robot = None if robot_url.lower() == "none" else RobotControl(studio, robot_url)
+    parts: list[Any] = [_Farewell()]
+    editor = None
+    if not no_editor:
+        # The editor has no token check of its own: it stays on loopback whatever --host says.
+        editor = _EditorPart(studio, robot, "127.0.0.1", editor_port)
+        parts.append(editor)
+    app = create_app(studio, robot=robot, parts=parts, token=token, cors_origins=cors_origins)
+    if editor is not None:
+        editor.app = app
+    url = f"http://{_shown(host)}:{port}"
+    click.echo(f"IXI Motion Studio, library {library.resolve()}, robot {robot_url}")
+    click.echo(f"  landing page  {url}/")
+    click.echo(f"  API docs      {url}/docs")
+    if editor is not None and not _loopback(host):
+        click.echo("  (the editor stays on 127.0.0.1: it has no token check of its own)")
+    click.echo("Ctrl-C stops the robot and the studio.")
+    if open_browser:
+        webbrowser.open(f"{url}/")
+    config = uvicorn.Config(app, host=host, port=port, log_level="warning", lifespan="on")
+    uvicorn.Server(config).run()
+
+
+def _shown(host: str) -> str:
+    return "127.0.0.1" if host in ("0.0.0.0", "::") else host
