@@ -32,6 +32,7 @@ from bench_review import DURATION_S, motion_30s
 from common import machine, write_json
 
 from engine.motion import Motion
+from studio.chromium import CHROMIUM, CHROMIUM_ARGS
 from studio.editor import Editor
 from studio.editor.headless import HeadlessClient, State
 from studio.service import Studio
@@ -39,17 +40,6 @@ from studio.store import MotionStore
 
 TARGET_MS = 30.0
 """The issue's budget for the server side, median."""
-CHROMIUM = Path("/usr/bin/chromium")
-ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
 KEYFRAME = 15
 """The keyframe dragged: the middle one, whose cubic run spans the whole motion."""
 UP = np.array([0.0, 0.0, 1.0])
@@ -115,7 +105,7 @@ def browser_drag(editor: Editor, steps: int) -> list[float]:
     from studio.editor.tab import GIZMO_SCALE_MM
 
     with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=list(CHROMIUM_ARGS))
         page = browser.new_page(viewport={"width": 1280, "height": 720})
         page.set_default_timeout(60_000)
         page.goto(editor.url + "/?fixedDpr=0.5")

@@ -16,20 +16,9 @@ from pathlib import Path
 
 from playwright.sync_api import sync_playwright
 
+from studio.chromium import CHROMIUM, CHROMIUM_ARGS
 from studio.editor import Editor
 from studio.service import Studio
-
-CHROMIUM = Path("/usr/bin/chromium")
-ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
 
 
 def main() -> None:
@@ -48,7 +37,7 @@ def main() -> None:
         editor.start()
         try:
             with sync_playwright() as p:
-                browser = p.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
+                browser = p.chromium.launch(executable_path=str(CHROMIUM), args=list(CHROMIUM_ARGS))
                 page = browser.new_page(viewport={"width": width, "height": height})
                 page.set_default_timeout(60_000)
                 page.goto(editor.url)

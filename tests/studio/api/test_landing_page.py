@@ -9,21 +9,10 @@ from pathlib import Path
 import pytest
 
 from studio.api import create_app
+from studio.chromium import CHROMIUM, CHROMIUM_ARGS
 from studio.robot_control import RobotControl
 from studio.service import Studio
 from tests.studio.api.conftest import library_copy, serve
-
-CHROMIUM = Path("/usr/bin/chromium")
-FLAGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
 
 pytestmark = [
     pytest.mark.browser,
@@ -42,7 +31,7 @@ def test_the_page_lists_the_library_and_plays_a_motion(page_url: str) -> None:
     from playwright.sync_api import expect, sync_playwright
 
     with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=FLAGS)
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=list(CHROMIUM_ARGS))
         try:
             page = browser.new_page()
             page.goto(page_url + "/")

@@ -10,7 +10,6 @@ from __future__ import annotations
 import io
 import time
 from collections.abc import Callable, Iterator
-from pathlib import Path
 
 import matplotlib.image
 import numpy as np
@@ -19,6 +18,7 @@ import pytest
 import viser.transforms as tf
 from playwright.sync_api import Browser, Page, sync_playwright
 
+from studio.chromium import CHROMIUM, CHROMIUM_ARGS
 from studio.editor import Editor
 from studio.editor.path import PALETTE
 from studio.editor.session import Session
@@ -26,12 +26,6 @@ from studio.editor.tab import GIZMO_SCALE_MM, Tab
 from studio.service import Studio
 from tests.studio.editor.conftest import free_port
 
-CHROMIUM = Path("/usr/bin/chromium")
-ARGS = [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-]  # fmt: skip
-"""The flags that work here (shared/VISER_NOTES.md)."""
 TIMEOUT_MS = 30_000
 
 pytestmark = [
@@ -57,7 +51,7 @@ RED_NEAR_JS = """([lo, hi, r, g, b]) => {
 @pytest.fixture(scope="module")
 def browser() -> Iterator[Browser]:
     with sync_playwright() as p:
-        launched = p.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
+        launched = p.chromium.launch(executable_path=str(CHROMIUM), args=list(CHROMIUM_ARGS))
         yield launched
         launched.close()
 

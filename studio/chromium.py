@@ -1,0 +1,22 @@
+"""Debian's chromium as Playwright drives it here: its path and the flags of a headless run.
+
+Used by the browser tests, the editor's benchmark and the screenshot script. Never
+`playwright install`: the browser comes from Debian's package (`make test` installs it).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_ARGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+)
+"""Headless with software WebGL, and nothing that would reach the network."""
