@@ -15,7 +15,13 @@ from collections.abc import Callable
 from typing import Any
 
 from studio.robot.errors import RefusedError, RobotError
-from studio.robot.link import Playback, RobotLink, TelemetrySample, available_ports
+from studio.robot.link import (
+    LINK_TIMEOUT_S,
+    Playback,
+    RobotLink,
+    TelemetrySample,
+    available_ports,
+)
 from studio.robot.protocol import CONTROL_RATE_HZ
 from studio.robot.twin import Twin
 from studio.service import Studio
@@ -33,9 +39,15 @@ class PlayRefusedError(RefusedError):
 class RobotControl:
     """The robot of an ``ixi-studio serve`` process: at most one link at a time."""
 
-    def __init__(self, studio: Studio, url: str | None = TWIN) -> None:
+    def __init__(
+        self, studio: Studio, url: str | None = TWIN, link_timeout_s: float = LINK_TIMEOUT_S
+    ) -> None:
+        """``link_timeout_s``: no frame from the robot for this long and the link is lost. Only
+        tests that are not about a lost link lengthen it, so that a host starved by a loaded
+        machine (a software-rendering browser beside it) does not fail them."""
         self.studio = studio
         self.initial_url = url
+        self.link_timeout_s = link_timeout_s
         self._lock = threading.RLock()
         self._link: RobotLink | None = None
         self._twin: Twin | None = None
@@ -78,7 +90,7 @@ class RobotControl:
                 target = twin.start_tcp("127.0.0.1", 0)
             else:
                 target = url
-            link = RobotLink(target, self.studio.geometry)
+            link = RobotLink(target, self.studio.geometry, link_timeout_s=self.link_timeout_s)
             try:
                 link.connect()
             except RobotError as exc:

@@ -23,7 +23,9 @@ pytestmark = [
 @pytest.fixture
 def page_url(tmp_path: Path) -> Iterator[str]:
     studio = Studio(library_copy(tmp_path / "library"))
-    with serve(create_app(studio, robot=RobotControl(studio, "twin"))) as url:
+    # Not a lost-link test: a patient link survives chromium rendering on the other core.
+    robot = RobotControl(studio, "twin", link_timeout_s=2.0)
+    with serve(create_app(studio, robot=robot)) as url:
         yield url
 
 

@@ -20,7 +20,7 @@ from tests.studio.api.conftest import LIBRARY, Served, library_copy, serve
 @pytest.fixture
 def robot_served(tmp_path: Path) -> Iterator[Served]:
     studio = Studio(library_copy(tmp_path / "library"))
-    app = create_app(studio, robot=RobotControl(studio, "twin"))
+    app = create_app(studio, robot=RobotControl(studio, "twin", link_timeout_s=2.0))
     with serve(app) as url:
         yield Served(url, studio, app)
 

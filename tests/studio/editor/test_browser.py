@@ -197,7 +197,8 @@ def test_a_motion_pushed_to_the_twin_shows_it_playing(browser: Browser, studio: 
     from studio.editor_robot import EditorRobot
     from studio.robot_control import TWIN, RobotControl
 
-    robot = RobotControl(studio, TWIN)
+    # Not a lost-link test: a patient link survives chromium rendering on the other core.
+    robot = RobotControl(studio, TWIN, link_timeout_s=2.0)
     robot.start()
     editor = Editor(studio, port=free_port(), robot=EditorRobot(robot), motion="nod-yes")
     editor.start()

@@ -284,7 +284,7 @@ def test_a_motion_played_on_the_twin_shows_it_playing(studio: Studio) -> None:
     from studio.editor_robot import EditorRobot
     from studio.robot_control import TWIN, RobotControl
 
-    robot = RobotControl(studio, TWIN)
+    robot = RobotControl(studio, TWIN, link_timeout_s=2.0)  # not a lost-link test
     robot.start()
     editor = Editor(studio, port=free_port(), robot=EditorRobot(robot), motion="nod-yes")
     editor.start()
