@@ -11,6 +11,7 @@ import threading
 from collections.abc import Callable
 
 from studio.editor.robot_panel import Activity, Connection, RobotEvent, RobotState, Telemetry
+from studio.listeners import Listeners
 from studio.robot.link import TelemetrySample
 from studio.robot.messages import State
 from studio.robot.protocol import CONTROL_RATE_HZ
@@ -26,7 +27,7 @@ class EditorRobot:
     def __init__(self, robot: RobotControl) -> None:
         self.robot = robot
         self._lock = threading.Lock()
-        self._listeners: list[Callable[[RobotEvent], None]] = []
+        self._listeners: Listeners[RobotEvent] = Listeners()
         self._last: RobotState | None = None
         self._count = 0
         robot.subscribe(self._telemetry)
@@ -76,15 +77,7 @@ class EditorRobot:
         self.robot.estop()
 
     def subscribe(self, listener: Callable[[RobotEvent], None]) -> Callable[[], None]:
-        with self._lock:
-            self._listeners.append(listener)
-
-        def unsubscribe() -> None:
-            with self._lock:
-                if listener in self._listeners:
-                    self._listeners.remove(listener)
-
-        return unsubscribe
+        return self._listeners.subscribe(listener)
 
     def _telemetry(self, sample: TelemetrySample) -> None:
         """From the link's thread: the state when it changed, and every other sample while a
@@ -109,7 +102,4 @@ class EditorRobot:
             self._emit(state)
 
     def _emit(self, event: RobotEvent) -> None:
-        with self._lock:
-            listeners = list(self._listeners)
-        for listener in listeners:
-            listener(event)
+        self._listeners.emit(event)

@@ -14,6 +14,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from studio.listeners import Listeners
 from studio.robot.errors import RefusedError, RobotError
 from studio.robot.link import (
     LINK_TIMEOUT_S,
@@ -53,7 +54,7 @@ class RobotControl:
         self._twin: Twin | None = None
         self._playback: Playback | None = None
         self._error: str | None = None
-        self._subscribers: list[Callable[[TelemetrySample], None]] = []
+        self._subscribers: Listeners[TelemetrySample] = Listeners()
         self._unsubscribe: Callable[[], None] | None = None
 
     # --- the app's lifespan ----------------------------------------------------------------
@@ -196,18 +197,7 @@ class RobotControl:
 
     def subscribe(self, callback: Callable[[TelemetrySample], None]) -> Callable[[], None]:
         """Call ``callback`` with each telemetry frame (from the link's thread)."""
-        with self._lock:
-            self._subscribers.append(callback)
-
-        def unsubscribe() -> None:
-            with self._lock:
-                if callback in self._subscribers:
-                    self._subscribers.remove(callback)
-
-        return unsubscribe
+        return self._subscribers.subscribe(callback)
 
     def _forward(self, sample: TelemetrySample) -> None:
-        with self._lock:
-            subscribers = list(self._subscribers)
-        for callback in subscribers:
-            callback(sample)
+        self._subscribers.emit(sample)

@@ -20,6 +20,7 @@ from engine.motion import Motion
 from engine.review import Retime, Review, retime, review
 from engine.workspace_table import THESIS_GRID, WorkspaceTable
 from studio import workspace_cache
+from studio.listeners import Listeners
 from studio.store import MotionStore, StoredMotion
 
 REVIEWS_KEPT = 128
@@ -61,8 +62,7 @@ class Studio:
         """The profile's fingerprint, computed once: it keys every cached review."""
         self._reviews: OrderedDict[tuple[str, str, str], tuple[Review, float]] = OrderedDict()
         self._reviews_lock = threading.Lock()
-        self._listeners: list[Callable[[Change], None]] = []
-        self._listeners_lock = threading.Lock()
+        self._listeners: Listeners[Change] = Listeners()
         self._table = _Table()
 
     # --- motions ---------------------------------------------------------------------------
@@ -81,21 +81,10 @@ class Studio:
     def subscribe(self, listener: Callable[[Change], None]) -> Callable[[], None]:
         """Call ``listener`` after every save and delete (from the saving thread); returns the
         function that unsubscribes it."""
-        with self._listeners_lock:
-            self._listeners.append(listener)
-
-        def unsubscribe() -> None:
-            with self._listeners_lock:
-                if listener in self._listeners:
-                    self._listeners.remove(listener)
-
-        return unsubscribe
+        return self._listeners.subscribe(listener)
 
     def _notify(self, change: Change) -> None:
-        with self._listeners_lock:
-            listeners = list(self._listeners)
-        for listener in listeners:
-            listener(change)
+        self._listeners.emit(change)
 
     # --- reviews ---------------------------------------------------------------------------
 

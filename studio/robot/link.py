@@ -25,6 +25,7 @@ import serial
 from engine.geometry import Geometry
 from engine.motion import Motion
 from engine.review import Review, review
+from studio.listeners import Listeners
 from studio.robot.errors import (
     HandshakeError,
     LinkLostError,
@@ -131,7 +132,7 @@ class RobotLink:
         self._echoed = False
         self._telemetry_seen = threading.Event()
         self._latest: TelemetrySample | None = None
-        self._subscribers: list[Callable[[TelemetrySample], None]] = []
+        self._subscribers: Listeners[TelemetrySample] = Listeners()
         self._lost: str | None = None
         self._last_rx_s = 0.0
         self._last_tx_s = 0.0
@@ -268,15 +269,7 @@ class RobotLink:
     def subscribe(self, callback: Callable[[TelemetrySample], None]) -> Callable[[], None]:
         """Call ``callback`` with every telemetry sample (100 Hz, on the IO thread: keep it
         short, hand the sample on); returns the function that unsubscribes it."""
-        with self._lock:
-            self._subscribers.append(callback)
-
-        def unsubscribe() -> None:
-            with self._lock:
-                if callback in self._subscribers:
-                    self._subscribers.remove(callback)
-
-        return unsubscribe
+        return self._subscribers.subscribe(callback)
 
     def measured_angles(self) -> FloatArray:
         """(6,) the robot's measured wheel angles from the latest telemetry."""
@@ -374,7 +367,7 @@ class RobotLink:
                         if sample is not None:
                             samples.append(sample)
                 self._service(now)
-                subscribers = list(self._subscribers)
+                subscribers = self._subscribers.current()
             for sample in samples:
                 for callback in subscribers:
                     try:
