@@ -452,7 +452,8 @@ class RobotLink:
         if self._info is not None and now - self._last_rx_s > self._link_timeout_s:
             self._lose(
                 f"{self.url}: no frame from the robot for {now - self._last_rx_s:.3f} s: the link "
-                "is lost (the robot stops by itself after 100 ms without frames)"
+                "is lost (the robot's watchdog stops it by itself: 100 ms without frames, in the "
+                "protocol)"
             )
             return
         for kind, command in list(self._commands.items()):
@@ -471,6 +472,10 @@ class RobotLink:
             command.sent_s = now
             self._send(command.message)
         stream = self._stream
+        if stream is not None and stream.expire(now) is not None:
+            # The robot refused the run and its telemetry did not say why in time.
+            self._send(Stop())
+            self._check_done()
         if stream is not None and not stream.done:
             for frame in stream.due_setpoints(now):
                 self._send(frame)

@@ -4,7 +4,9 @@ A `Stream` is told what arrives (acks, naks, telemetry) and asked what to send, 
 passed in; `RobotLink` does the IO. Setpoints go out in batches of 10 whenever fewer than
 300 ms are queued or in flight, the robot starts once 200 ms are queued, and anything not
 acknowledged within 60 ms, or NAKed, is sent again from the robot's `next_seq` (go-back-N).
-The robot queues each sequence number once, so a resent frame never executes twice.
+The robot queues each sequence number once, so a resent frame never executes twice. When the
+robot stops by itself (its watchdog, a fault, an e-stop), the run ends with the robot's own
+reason, which its telemetry carries, not with the refusals of the frames sent meanwhile.
 """
 
 from __future__ import annotations
@@ -38,6 +40,14 @@ START_FILL = 100
 RETRANSMIT_TIMEOUT_S = 0.06
 """Setpoints unacknowledged this long are sent again: three telemetry periods, 30 times the
 round trip at 921,600 baud, well inside the 200 ms queued."""
+REFUSAL_WAIT_S = 0.06
+"""A BAD_STATE refusal (the robot no longer takes our frames) waits this long, six telemetry
+periods, for the robot's telemetry to say why (a watchdog, a fault, an e-stop) before the
+refusal itself ends the run: the robot sends the NAK at once, the telemetry up to 10 ms later,
+and one telemetry frame may be lost."""
+STOP_WAIT_S = 0.3
+"""A robot that reports it stops by itself (STOPPING with an error) is at rest within 200 ms;
+the run ends when it says it holds, or after this long without its saying so."""
 
 
 class Phase(StrEnum):
@@ -49,7 +59,8 @@ class Phase(StrEnum):
     """Filling the robot's queue; START follows once 200 ms are acknowledged."""
     RUNNING = "running"
     STOPPING = "stopping"
-    """A stop or e-stop was asked for; waiting for the robot to say it is at rest."""
+    """A stop or e-stop was asked for, or the robot stops by itself; waiting for the robot to
+    say it is at rest."""
     DONE = "done"
 
 
@@ -178,6 +189,9 @@ class Stream:
         self.robot_crc_errors = 0
         self.host_crc_errors = 0
         self.stop_requested = False
+        self._pending: tuple[str, float] | None = None
+        """The reason that ends the run, and when, unless the robot's telemetry says first why
+        it stopped: a BAD_STATE refusal's, or the robot's own while it ramps to rest."""
         self.frames: list[Telemetry] = []
         self.send_times_s: list[float] = []
 
@@ -228,9 +242,27 @@ class Stream:
             return None
         kind = type_of(nak.refused_type)
         refused = kind.name if kind is not None else f"type 0x{nak.refused_type:02x}"
-        if nak.refused_type in (MessageType.BEGIN, MessageType.SETPOINTS, MessageType.START):
-            return f"the robot refused {refused}: {code.name}"
+        if nak.refused_type not in (MessageType.BEGIN, MessageType.SETPOINTS, MessageType.START):
+            return None
+        reason = f"the robot refused {refused}: {code.name}"
+        if code != ErrorCode.BAD_STATE:
+            return reason
+        # The robot is in no state to take the run's frames: most often it stopped by itself
+        # (the watchdog, a fault, an e-stop) and the frames sent since draw this. Its next
+        # telemetry says why; the refusal stands only if it does not say in time.
+        if self._pending is None and not self.stop_requested:
+            self._pending = (reason, now_s + REFUSAL_WAIT_S)
         return None
+
+    def expire(self, now_s: float) -> str | None:
+        """End the run when its wait for the robot's reason is over; the reason when it ends."""
+        if self.done or self._pending is None:
+            return None
+        reason, deadline = self._pending
+        if now_s < deadline:
+            return None
+        self._finish(Outcome.FAULT, reason, now_s)
+        return reason
 
     def on_telemetry(self, frame: Telemetry, now_s: float) -> None:
         state = state_of(frame.state)
@@ -238,6 +270,14 @@ class Stream:
             # The robot still reports its previous run: ours has not begun there.
             if self.stop_requested and state not in (State.RUNNING, State.STOPPING):
                 self._finish(Outcome.STOPPED, "stopped before the run began", now_s)
+            elif self._pending is not None and self.phase != Phase.BEGIN and not self.done:
+                # It took our run once and refuses it now: it no longer has it (a reset?).
+                self._finish(
+                    Outcome.FAULT,
+                    f"the robot no longer has this run: it reports run {frame.run_id}, "
+                    f"{state.name} ({self._pending[0]})",
+                    now_s,
+                )
             return
         if self.phase == Phase.BEGIN:
             if state != State.LOADING:
@@ -262,6 +302,13 @@ class Stream:
             self._finish(Outcome.ESTOPPED, "e-stop: the drive is off, the wheels clamped", now_s)
         elif state == State.HOLDING:
             self._finish(Outcome.FAULT, _holding_reason(frame.error), now_s)
+        elif state == State.STOPPING and frame.error != ErrorCode.NONE:
+            # The robot stops by itself (its watchdog) and ramps to rest: send it nothing more
+            # and wait for it to hold, but no longer than its stop takes.
+            reason = _holding_reason(frame.error)
+            if self._pending is None or self._pending[0] != reason:
+                self._pending = (reason, now_s + STOP_WAIT_S)
+            self.phase = Phase.STOPPING
         elif state == State.IDLE and (self.phase != Phase.LOADING or self.stop_requested):
             if self.stop_requested:
                 self._finish(Outcome.STOPPED, None, now_s)
@@ -295,11 +342,16 @@ class Stream:
 
     def start_due(self) -> bool:
         """Whether the robot has enough queued to start."""
-        return self.phase == Phase.LOADING and self.acked >= min(self.total, START_FILL)
+        return (
+            self.phase == Phase.LOADING
+            and self._pending is None
+            and self.acked >= min(self.total, START_FILL)
+        )
 
     def due_setpoints(self, now_s: float) -> list[Setpoints]:
-        """The setpoint frames to send now (resent ones included)."""
-        if self.phase not in (Phase.LOADING, Phase.RUNNING):
+        """The setpoint frames to send now (resent ones included); none while the robot
+        refuses them."""
+        if self.phase not in (Phase.LOADING, Phase.RUNNING) or self._pending is not None:
             return []
         if self.next_to_send > self.acked and now_s - self._progress_s > RETRANSMIT_TIMEOUT_S:
             self.next_to_send = self.acked
@@ -387,5 +439,10 @@ class Stream:
 
 def _holding_reason(error: int) -> str:
     if error == ErrorCode.WATCHDOG:
-        return "the robot stopped itself: no valid frame reached it for 100 ms (watchdog)"
+        # The robot does not say its watchdog's period (INFO has no field for it); the
+        # protocol's is 100 ms, a test's twin may be built with a longer one.
+        return (
+            "the robot stopped itself (watchdog): no valid frame reached it within its "
+            "watchdog period (100 ms in the protocol)"
+        )
     return f"the robot stopped and holds: {error_of(error).name}"

@@ -87,6 +87,5 @@ def test_a_watchdog_hold_reads_as_such(geometry: Geometry) -> None:
     stream.start_acked(0.0)
     frame = _telemetry(4, 320, 400, 0)
     stream.on_telemetry(Telemetry(**{**vars(frame), "error": int(ErrorCode.WATCHDOG)}), 1.0)
-    assert (
-        stream.error == "the robot stopped itself: no valid frame reached it for 100 ms (watchdog)"
-    )
+    assert stream.error is not None and stream.error.startswith("the robot stopped itself")
+    assert "watchdog" in stream.error
