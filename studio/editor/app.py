@@ -19,10 +19,12 @@ from studio.editor import edits
 from studio.editor.derived import Derived
 from studio.editor.robot_panel import RobotControl, RobotEvent
 from studio.editor.session import Session
+from studio.editor.site_guard import guarded_viser_server
 from studio.editor.tab import Tab
 from studio.editor.timeline import Animator
 from studio.motion_file import MotionFileError, parse_motion
 from studio.service import Change, Studio
+from studio.sites import SitePolicy
 from studio.store import StoreError, check_name
 
 log = logging.getLogger(__name__)
@@ -48,7 +50,9 @@ class Editor:
     """The 3D motion editor on ``host``:``port`` (the next free port if it is taken).
 
     ``ixi-studio serve`` constructs it in its lifespan with the service's `Studio` (and the
-    robot link, when there is one), calls `start`, and `stop` on shutdown.
+    robot link, when there is one), calls `start`, and `stop` on shutdown. ``sites``: which
+    Host names and page Origins its page and websocket serve (others get 403, see
+    `studio.editor.site_guard`); None: `SitePolicy.for_bind` of ``host``.
     """
 
     def __init__(
@@ -58,8 +62,10 @@ class Editor:
         port: int = 8080,
         robot: RobotControl | None = None,
         motion: str | None = None,
+        sites: SitePolicy | None = None,
     ) -> None:
         self.studio, self.host, self.robot = studio, host, robot
+        self.sites = SitePolicy.for_bind(host) if sites is None else sites
         self._requested_port = port
         self._first_motion = motion
         self._server: viser.ViserServer | None = None
@@ -77,8 +83,12 @@ class Editor:
 
     def start(self) -> None:
         """Open the server (it runs in its own threads) and start listening to the studio."""
-        server = viser.ViserServer(
-            host=self.host, port=self._requested_port, label="IXI Motion Studio", verbose=False
+        server = guarded_viser_server(
+            self.sites,
+            host=self.host,
+            port=self._requested_port,
+            label="IXI Motion Studio",
+            verbose=False,
         )
         self._server = server
         server.gui.configure_theme(
