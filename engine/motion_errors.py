@@ -24,6 +24,11 @@ MAX_NAME_LENGTH = 64
 NAME_PATTERN = r"^[A-Za-z0-9_-]{1,64}$"
 """What a motion name may be: ASCII letters, digits, '-' and '_', so that it is a safe file name
 on every platform."""
+RESERVED_NAMES = frozenset(
+    {"CON", "PRN", "AUX", "NUL", *(f"{port}{n}" for port in ("COM", "LPT") for n in range(10))}
+)
+"""Names Windows keeps for devices in every folder, whatever the case: a file ``con.json``
+cannot be made there, so no motion may be called so."""
 LOOP_TOLERANCE = 1e-9
 """A looping motion's last pose must equal its first to this, per component (mm, rad)."""
 POSE_FIELDS = ("x_mm", "y_mm", "z_mm", "roll_deg", "pitch_deg", "yaw_deg")
@@ -103,6 +108,11 @@ def check_name(name: object) -> None:
                 f"name = {show_value(name)} contains {show_value(char)}: "
                 f"use only ASCII letters, digits, '-' and '_' ({why})"
             )
+    if name.upper() in RESERVED_NAMES:
+        raise MotionError(
+            f"name = {show_value(name)} is a device name on Windows (CON, PRN, AUX, NUL, "
+            f"COM0-9, LPT0-9, in any case), where it cannot be a file name: choose another"
+        )
 
 
 def check_keyframe_count(count: int) -> None:

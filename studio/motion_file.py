@@ -27,6 +27,7 @@ from engine.motion import (
 )
 from engine.motion_errors import check_keyframe_count, json_type, show_value
 from studio.atomic import write_atomic
+from studio.json_text import JsonTextError, parse_json
 
 MAX_FILE_BYTES = 5_000_000
 """The largest motion file read or written, bytes (5 MB): 10,000 keyframes take about 2.7 MB."""
@@ -140,8 +141,9 @@ def parse_motion(data: object) -> Motion:
 
 def load_motion(path: str | os.PathLike[str]) -> Motion:
     """Read a motion file. `MotionFileError` names the file and the problem: larger than
-    `MAX_FILE_BYTES` (checked before reading), not UTF-8, a JSON syntax error (with its line
-    and column), or content that breaks the format."""
+    `MAX_FILE_BYTES` (checked before reading), what `parse_json` refuses (not UTF-8, a JSON
+    syntax error with its line and column, a key given twice), or content that breaks the
+    format."""
     path = Path(path)
     try:
         size = path.stat().st_size
@@ -158,16 +160,8 @@ def load_motion(path: str | os.PathLike[str]) -> Motion:
             f"{MAX_FILE_BYTES:,} bytes (5 MB)"
         )
     try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise MotionFileError(f"{path}: byte {exc.start} is not UTF-8: {exc.reason}") from None
-    try:
-        raw = json.loads(text, object_pairs_hook=_object)
-    except json.JSONDecodeError as exc:
-        raise MotionFileError(
-            f"{path}: not valid JSON: {exc.msg} at line {exc.lineno}, column {exc.colno}"
-        ) from None
-    except MotionError as exc:
+        raw = parse_json(data)
+    except JsonTextError as exc:
         raise MotionFileError(f"{path}: {exc}") from None
     try:
         return parse_motion(raw)
@@ -204,16 +198,6 @@ def motion_json_schema() -> JsonSchemaValue:
     everything: times must also increase strictly and a loop must end where it starts."""
     schema = MotionModel.model_json_schema()
     return {"$schema": SCHEMA_URI, "$id": SCHEMA_ID, **schema}
-
-
-def _object(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
-    """A JSON object; a key given twice is an error, not "the last one wins"."""
-    result: dict[str, Any] = {}
-    for key, value in pairs:
-        if key in result:
-            raise MotionError(f"the key {json.dumps(key)} appears twice in one JSON object")
-        result[key] = value
-    return result
 
 
 def _raise(check: Any, *args: Any) -> None:

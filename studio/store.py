@@ -6,7 +6,10 @@ over the old one (`studio.atomic`), after copying the old version into ``FOLDER/
 Saves of one motion are serialised, across threads by a lock and across processes by an
 advisory lock file; a save or delete that names the version it started from (``base_sha256``,
 the motion's `Motion.sha256`) fails with `StoreConflictError` when another save came first, so the
-loser learns the current version instead of overwriting it.
+loser learns the current version instead of overwriting it. The locks are `LOCK_STRIPES`
+stripes shared by hash of the lower-cased name, so that neither the lock files nor the locks in
+memory grow with the names requests make up, and two names that differ only in case (one file
+on macOS or Windows) always share one.
 """
 
 from __future__ import annotations
@@ -17,17 +20,23 @@ import os
 import re
 import threading
 import time
+import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 from engine.errors import IxiError
-from engine.motion import Motion
+from engine.motion import Motion, MotionError
+from engine.motion_errors import check_name as check_motion_name
 from studio.atomic import write_atomic
 from studio.motion_file import MotionFileError, load_motion, motion_file_text
 
 HISTORY_KEPT = 10
 """Previous versions kept per motion in ``.history/NAME/``."""
+LOCK_STRIPES = 64
+"""Lock files in ``.locks/`` (and locks in memory) that every name's saves share."""
+EXISTING = "*"
+"""A ``base_sha256`` that asks for any saved version (``If-Match: *``): the motion must exist."""
 NAME_RE = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
 """A motion's name is its file name: letters, digits, '-' and '_', nothing that could leave the
 folder (no '/', '.', '..', or a drive)."""
@@ -46,11 +55,29 @@ class StoreConflictError(StoreError):
 
     def __init__(self, name: str, base_sha256: str, current_sha256: str | None) -> None:
         self.name, self.base_sha256, self.current_sha256 = name, base_sha256, current_sha256
-        now = "it was deleted" if current_sha256 is None else f"it is now {current_sha256[:12]}…"
-        super().__init__(
-            f"motion {name!r} changed since version {base_sha256[:12]}…: {now}; reload it and "
-            "apply the change again"
-        )
+        if not base_sha256:
+            message = (
+                f"motion {name!r} already exists (version {str(current_sha256)[:12]}…) and the "
+                "request asked to create it: load it and apply the change to it"
+            )
+        elif current_sha256 is None and base_sha256 == EXISTING:
+            message = f"motion {name!r} does not exist, and the request asked for a saved one"
+        elif current_sha256 is None:
+            message = (
+                f"motion {name!r} does not exist, and the request named its version "
+                f"{base_sha256[:12]}… (deleted since, or never saved)"
+            )
+        else:
+            message = (
+                f"motion {name!r} changed since version {base_sha256[:12]}…: it is now "
+                f"{current_sha256[:12]}…; reload it and apply the change again"
+            )
+        super().__init__(message)
+
+
+class NameCollisionError(StoreError):
+    """A new motion's name differs only in case from a saved one's: one file on macOS and
+    Windows, whose file systems ignore case."""
 
 
 @dataclass(frozen=True)
@@ -66,11 +93,16 @@ class StoredMotion:
 
 
 def check_name(name: str) -> str:
-    """``name`` if it is a valid motion name, else StoreError naming the rule."""
+    """``name`` if it is a valid motion name, else StoreError naming the rule: 1 to 64
+    letters, digits, '-' or '_', and not a Windows device name (CON, NUL, COM1...)."""
     if not isinstance(name, str) or not NAME_RE.match(name):
         raise StoreError(
             f"motion name {name!r} is not allowed: use 1 to 64 letters, digits, '-' or '_'"
         )
+    try:
+        check_motion_name(name)
+    except MotionError as exc:
+        raise StoreError(f"motion {exc}") from None
     return name
 
 
@@ -81,10 +113,9 @@ class MotionStore:
         self.folder = Path(folder)
         self.folder.mkdir(parents=True, exist_ok=True)
         self.history_kept = history_kept
-        self._locks: dict[str, threading.Lock] = {}
+        self._locks = [threading.Lock() for _ in range(LOCK_STRIPES)]
         self._parsed: dict[str, tuple[tuple[int, int, int], StoredMotion]] = {}
         self._parsed_lock = threading.Lock()
-        self._locks_guard = threading.Lock()
 
     def path(self, name: str) -> Path:
         return self.folder / f"{check_name(name)}.json"
@@ -98,6 +129,8 @@ class MotionStore:
         try:
             status = path.stat()
         except FileNotFoundError:
+            with self._parsed_lock:
+                self._parsed.pop(name, None)
             raise MotionNotFoundError(f"no motion named {name!r} in {self.folder}") from None
         # A file is parsed once per version: a save renames a new inode into place, so the
         # (inode, size, mtime) key changes with every save, by this process or another.
@@ -122,16 +155,19 @@ class MotionStore:
     def put(self, name: str, motion: Motion, base_sha256: str | None = None) -> StoredMotion:
         """Save ``motion`` as ``name`` (its own name is set to ``name``). With ``base_sha256``
         the save happens only if the saved version is still that one (a new motion: pass
-        ``base_sha256=""`` to insist it does not exist yet)."""
+        ``base_sha256=""`` to insist it does not exist yet, `EXISTING` that it does). A new
+        name that differs only in case from a saved one raises `NameCollisionError`."""
         path = self.path(name)
         if motion.name != name:
             motion = replace(motion, name=name)
         text = motion_file_text(motion).encode("utf-8")
         with self._locked(name):
             current = self.current_sha256(name)
-            if base_sha256 is not None and (base_sha256 or None) != current:
+            if base_sha256 is not None and not _matches(base_sha256, current):
                 raise StoreConflictError(name, base_sha256, current)
-            if current is not None:
+            if current is None:
+                self._check_case(name)
+            else:
                 self._keep(name, path)
             try:
                 write_atomic(path, text)
@@ -142,11 +178,13 @@ class MotionStore:
     def delete(self, name: str, base_sha256: str | None = None) -> None:
         """Remove ``name`` (its last version stays in the history)."""
         path = self.path(name)
+        if not path.exists():  # most refused deletes never take a lock
+            raise MotionNotFoundError(f"no motion named {name!r} in {self.folder}")
         with self._locked(name):
             current = self.current_sha256(name)
             if current is None:
                 raise MotionNotFoundError(f"no motion named {name!r} in {self.folder}")
-            if base_sha256 is not None and base_sha256 != current:
+            if base_sha256 is not None and not _matches(base_sha256, current):
                 raise StoreConflictError(name, base_sha256, current)
             self._keep(name, path)
             path.unlink()
@@ -165,18 +203,35 @@ class MotionStore:
         for old in self.history(name)[: -self.history_kept]:
             old.unlink(missing_ok=True)
 
+    def _check_case(self, name: str) -> None:
+        """Refuse a new ``name`` that another saved motion's differs from only in case."""
+        folded = name.lower()
+        for other in self.names():
+            if other.lower() == folded and other != name:
+                raise NameCollisionError(
+                    f"motion name {name!r} differs only in case from the saved {other!r}: "
+                    "on macOS and Windows they would be one file; choose another name, or "
+                    f"save over {other!r}"
+                )
+
     @contextlib.contextmanager
     def _locked(self, name: str) -> Iterator[None]:
-        """One writer of ``name`` at a time: a lock per name in this process, and an advisory
-        lock on ``.locks/NAME`` for other processes."""
-        with self._locks_guard:
-            lock = self._locks.setdefault(name, threading.Lock())
+        """One writer of ``name`` at a time: the stripe's lock in this process, and an advisory
+        lock on ``.locks/STRIPE`` for other processes."""
+        stripe = zlib.crc32(name.lower().encode()) % LOCK_STRIPES
         locks = self.folder / ".locks"
         locks.mkdir(exist_ok=True)
-        with lock:
-            fd = os.open(locks / name, os.O_RDWR | os.O_CREAT, 0o644)
+        with self._locks[stripe]:
+            fd = os.open(locks / f"{stripe:02d}", os.O_RDWR | os.O_CREAT, 0o644)
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX)
                 yield
             finally:
                 os.close(fd)  # closing releases the flock
+
+
+def _matches(base_sha256: str, current: str | None) -> bool:
+    """Whether the saved version ``current`` is the one a request started from."""
+    if base_sha256 == EXISTING:
+        return current is not None
+    return (base_sha256 or None) == current

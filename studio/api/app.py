@@ -1,35 +1,30 @@
-"""The FastAPI application: routers, errors as HTTP statuses, the token, the body limit, static/."""
+"""The FastAPI application: the routers, their guards and error answers, and static/."""
 
 from __future__ import annotations
 
 import contextlib
-import hmac
-import json
-from collections.abc import AsyncIterator, Awaitable, Callable, Iterable, MutableMapping
+from collections.abc import AsyncIterator, Iterable
 from pathlib import Path
 from typing import Any, Protocol
 
-from fastapi import FastAPI, Request
+from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
-from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
+from pydantic import BaseModel
 
-from engine.errors import IxiError
 from studio.api import events, motions, system, workspace
 from studio.api import robot as robot_routes
-from studio.motion_file import MAX_FILE_BYTES
+from studio.api.errors import add_error_handlers
+from studio.api.guards import BearerToken, BodyLimit, SiteGuard
+from studio.motion_file import MotionModel
 from studio.robot_control import RobotControl
 from studio.service import Studio
-from studio.store import MotionNotFoundError, StoreConflictError
+from studio.sites import SitePolicy
 
+COMPONENTS = "#/components/schemas/"
+"""Where OpenAPI keeps the models that bodies name by ``$ref``."""
 STATIC_DIR = Path(__file__).resolve().parents[2] / "static"
 """The landing page's folder: served at / (plain HTML, CSS and JavaScript, no build step)."""
-
-Scope = MutableMapping[str, Any]
-Message = MutableMapping[str, Any]
-Receive = Callable[[], Awaitable[Message]]
-Send = Callable[[Message], Awaitable[None]]
-ASGIApp = Callable[[Scope, Receive, Send], Awaitable[None]]
 
 
 class Part(Protocol):
@@ -48,6 +43,7 @@ def create_app(
     cors_origins: Iterable[str] = (),
     static_dir: Path | None = STATIC_DIR,
     editor_url: str | None = None,
+    sites: SitePolicy | None = None,
 ) -> FastAPI:
     """The API over ``studio``, with the robot link ``robot`` (None: robot routes answer 503).
 
@@ -55,6 +51,8 @@ def create_app(
     closed on shutdown, the robot first, so that it is stopped before anything else goes.
     With ``token`` every request must carry ``Authorization: Bearer TOKEN`` (or ``?token=``,
     for pages opened from a link); without it the service should bind only to loopback.
+    ``sites`` says which Host names and page Origins are served (default: a studio on
+    loopback, with ``cors_origins`` allowed); every other site gets 403 (`studio.sites`).
     """
     opened: list[Part] = [*parts, *([robot] if robot is not None else [])]
 
@@ -81,105 +79,37 @@ def create_app(
     app.state.editor_url = editor_url
     for module in (system, motions, workspace, events, robot_routes):
         app.include_router(module.router)
-    _add_error_handlers(app)
+    add_error_handlers(app)
+    _document_bodies(app, MotionModel)
     origins = list(cors_origins)
     if origins:
         app.add_middleware(CORSMiddleware, allow_origins=origins, allow_methods=["*"],
                            allow_headers=["*"], expose_headers=["ETag"])  # fmt: skip
-    app.add_middleware(BodyLimit, limit=MAX_FILE_BYTES)
+    # The last added runs first: a foreign site is refused before the token or the body.
+    app.add_middleware(BodyLimit)
     if token:
         app.add_middleware(BearerToken, token=token)
+    app.add_middleware(SiteGuard, sites=sites or SitePolicy.for_bind("127.0.0.1", origins=origins))
     if static_dir is not None and static_dir.is_dir():
         app.mount("/", StaticFiles(directory=static_dir, html=True), name="static")
     return app
 
 
-def _add_error_handlers(app: FastAPI) -> None:
-    @app.exception_handler(MotionNotFoundError)
-    async def not_found(request: Request, exc: MotionNotFoundError) -> JSONResponse:
-        return JSONResponse(status_code=404, content={"detail": str(exc)})
+def _document_bodies(app: FastAPI, *models: type[BaseModel]) -> None:
+    """Put ``models`` into the OpenAPI components: routes that validate their bodies in a
+    worker thread (a motion's save) declare them by reference, not as parameters."""
+    default = app.openapi
 
-    @app.exception_handler(StoreConflictError)
-    async def conflict(request: Request, exc: StoreConflictError) -> JSONResponse:
-        return motions.conflict_response(exc.name, str(exc), exc.current_sha256)
+    def openapi() -> dict[str, Any]:
+        if app.openapi_schema is None:
+            schema = default()
+            components = schema.setdefault("components", {}).setdefault("schemas", {})
+            for model in models:
+                found = model.model_json_schema(ref_template=f"{COMPONENTS}{{model}}")
+                for name, definition in found.pop("$defs", {}).items():
+                    components.setdefault(name, definition)
+                components[model.__name__] = found
+            app.openapi_schema = schema
+        return app.openapi_schema
 
-    @app.exception_handler(IxiError)
-    async def invalid(request: Request, exc: IxiError) -> JSONResponse:
-        # Every engine and store error names the field, the value and the limit.
-        return JSONResponse(status_code=422, content={"detail": str(exc)})
-
-
-class BodyLimit:
-    """413 for a body over ``limit`` bytes, by its Content-Length or as it streams in."""
-
-    def __init__(self, app: ASGIApp, limit: int) -> None:
-        self.app, self.limit = app, limit
-
-    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http":
-            await self.app(scope, receive, send)
-            return
-        length = dict(scope.get("headers", [])).get(b"content-length")
-        if length is not None and length.isdigit() and int(length) > self.limit:
-            await _reply(send, 413, self._message())
-            return
-        seen = 0
-
-        async def limited() -> Message:
-            nonlocal seen
-            message = await receive()
-            if message["type"] == "http.request":
-                seen += len(message.get("body", b""))
-                if seen > self.limit:
-                    raise _TooLargeError
-            return message
-
-        try:
-            await self.app(scope, limited, send)
-        except _TooLargeError:
-            await _reply(send, 413, self._message())
-
-    def _message(self) -> str:
-        return f"the request body is larger than {self.limit:,} bytes (5 MB), the limit"
-
-
-class _TooLargeError(Exception):
-    pass
-
-
-class BearerToken:
-    """401 unless the request carries the token: ``Authorization: Bearer TOKEN`` or ``?token=``."""
-
-    def __init__(self, app: ASGIApp, token: str) -> None:
-        self.app, self.token = app, token.encode()
-
-    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] not in ("http", "websocket"):
-            await self.app(scope, receive, send)
-            return
-        header = dict(scope.get("headers", [])).get(b"authorization", b"")
-        given = header[7:] if header[:7].lower() == b"bearer " else b""
-        if not given:
-            for pair in scope.get("query_string", b"").split(b"&"):
-                key, _, value = pair.partition(b"=")
-                if key == b"token":
-                    given = value
-        if not hmac.compare_digest(given, self.token):
-            if scope["type"] == "websocket":
-                await send({"type": "websocket.close", "code": 1008})
-                return
-            await _reply(send, 401, "missing or wrong token: send Authorization: Bearer TOKEN",
-                         {b"www-authenticate": b"Bearer"})  # fmt: skip
-            return
-        await self.app(scope, receive, send)
-
-
-async def _reply(
-    send: Send, status: int, detail: str, headers: dict[bytes, bytes] | None = None
-) -> None:
-    body = json.dumps({"detail": detail}).encode()
-    extra = list((headers or {}).items())
-    await send({"type": "http.response.start", "status": status,
-                "headers": [(b"content-type", b"application/json"),
-                            (b"content-length", str(len(body)).encode()), *extra]})  # fmt: skip
-    await send({"type": "http.response.body", "body": body})
+    app.openapi = openapi  # type: ignore[method-assign]

@@ -10,9 +10,10 @@ from fastapi import APIRouter, Request
 from fastapi.responses import StreamingResponse
 
 from studio.api.deps import studio_of
+from studio.api.json_route import JSONRoute
 from studio.service import Change
 
-router = APIRouter(prefix="/api", tags=["events"])
+router = APIRouter(prefix="/api", tags=["events"], route_class=JSONRoute)
 
 KEEPALIVE_S = 15.0
 """A comment line this often keeps proxies from closing an idle stream."""

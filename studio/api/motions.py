@@ -7,17 +7,24 @@ first it gets 409 with the current version's hash, instead of overwriting it.
 
 from __future__ import annotations
 
+import re
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Header, Path, Query, Request, Response
-from fastapi.responses import JSONResponse
-from pydantic import BaseModel, Field
+from fastapi import APIRouter, Depends, Header, HTTPException, Path, Query, Request, Response
+from fastapi.exceptions import RequestValidationError
+from pydantic import BaseModel, Field, ValidationError
+from starlette.concurrency import run_in_threadpool
 
+from engine.motion import Motion
 from studio.api.deps import studio_of
+from studio.api.json_route import JSONRoute, read_json
 from studio.motion_file import MotionModel
-from studio.store import NAME_RE
+from studio.store import EXISTING, NAME_RE
 
-router = APIRouter(prefix="/api/motions", tags=["motions"])
+router = APIRouter(prefix="/api/motions", tags=["motions"], route_class=JSONRoute)
+
+_VERSION = re.compile(r'^(?:W/)?"?([0-9a-f]{64})"?$')
+"""An If-Match value: a motion's hash, as the ETag sends it (quoted), or bare."""
 
 MotionName = Annotated[
     str,
@@ -29,7 +36,10 @@ MotionName = Annotated[
 ]
 IfMatch = Annotated[
     str | None,
-    Header(description="Save or delete only if the saved version has this hash (the ETag)."),
+    Header(
+        description="Save or delete only if the saved version is this one: its ETag (the "
+        "motion's sha256 in quotes), or * for any saved version."
+    ),
 ]
 BaseSha = Annotated[
     str | None,
@@ -143,23 +153,50 @@ def get_motion(name: MotionName, request: Request, response: Response) -> dict[s
     return stored.motion.to_dict()
 
 
+async def motion_body(request: Request) -> Motion:
+    """The body as a motion, parsed and checked in a worker thread: a 10,000-keyframe motion
+    takes about 0.2 s to check, which the event loop must not wait for."""
+    data = await read_json(request)
+    try:
+        return await run_in_threadpool(_motion_of, data)
+    except ValidationError as exc:
+        raise RequestValidationError(
+            [{**error, "loc": ("body", *error["loc"])} for error in exc.errors()]
+        ) from None
+
+
+def _motion_of(data: Any) -> Motion:
+    return MotionModel.model_validate(data).to_motion()
+
+
+MOTION_BODY: dict[str, Any] = {
+    "requestBody": {
+        "required": True,
+        "content": {"application/json": {"schema": {"$ref": "#/components/schemas/MotionModel"}}},
+    }
+}
+"""The save's body in OpenAPI: it is read by `motion_body`, not declared as a parameter."""
+
+
 @router.put(
     "/{name}",
     responses={409: {"description": "The motion changed since the given version."}},
+    openapi_extra=MOTION_BODY,
 )
 def put_motion(
     name: MotionName,
-    body: MotionModel,
+    motion: Annotated[Motion, Depends(motion_body)],
     request: Request,
     response: Response,
     if_match: IfMatch = None,
     base_sha256: BaseSha = None,
 ) -> Saved:
-    """Save the document as ``name`` (its own ``name`` field is replaced by the path's)."""
+    """Save the ixi-motion/1 document as ``name`` (its ``name`` field is replaced by the
+    path's)."""
     studio = studio_of(request)
     base = _base(if_match, base_sha256)
     existed = studio.store.current_sha256(name) is not None
-    saved = studio.save(name, body.to_motion(), base_sha256=base, origin="api")
+    saved = studio.save(name, motion, base_sha256=base, origin="api")
     response.headers["ETag"] = f'"{saved.sha256}"'
     response.status_code = 200 if existed else 201
     return Saved(name=name, sha256=saved.sha256, created=not existed)
@@ -217,12 +254,18 @@ def retime_motion(
 
 
 def _base(if_match: str | None, base_sha256: str | None) -> str | None:
-    if if_match is not None:
-        return if_match.strip().removeprefix("W/").strip('"')
-    return base_sha256
-
-
-def conflict_response(name: str, message: str, current: str | None) -> JSONResponse:
-    return JSONResponse(
-        status_code=409, content={"detail": message, "name": name, "current_sha256": current}
-    )
+    """The version a save or delete starts from: If-Match's, else ``base_sha256``'s."""
+    if if_match is None:
+        return base_sha256
+    text = if_match.strip()
+    if text == EXISTING:
+        return EXISTING
+    found = _VERSION.match(text)
+    if found is None:
+        shown = text if len(text) <= 80 else text[:79] + "…"
+        raise HTTPException(
+            422,
+            f"If-Match = {shown!r} is not a motion version: send the ETag of the version the "
+            'change starts from (its sha256 in quotes, "…64 hex digits…"), or * for any saved one',
+        )
+    return found.group(1)

@@ -10,8 +10,9 @@ import numpy as np
 from fastapi import APIRouter, Request
 
 from studio.api.deps import studio_of
+from studio.api.json_route import JSONRoute
 
-router = APIRouter(prefix="/api", tags=["system"])
+router = APIRouter(prefix="/api", tags=["system"], route_class=JSONRoute)
 
 
 @router.get("/health")

@@ -10,9 +10,10 @@ from fastapi import APIRouter, HTTPException, Query, Request
 
 from engine.workspace_table import THESIS_GRID, WorkspaceTable
 from studio.api.deps import studio_of
+from studio.api.json_route import JSONRoute
 from studio.workspace_report import report
 
-router = APIRouter(prefix="/api/workspace", tags=["workspace"])
+router = APIRouter(prefix="/api/workspace", tags=["workspace"], route_class=JSONRoute)
 
 _ROT_LIMIT_DEG = math.degrees(THESIS_GRID.highs[3])
 _POS_LIMITS_MM = THESIS_GRID.highs[:3]
