@@ -3,7 +3,6 @@ per motion being edited, all going through the studio's `Studio`."""
 
 from __future__ import annotations
 
-import json
 import logging
 import threading
 import uuid
@@ -22,6 +21,7 @@ from studio.editor.session import Session
 from studio.editor.site_guard import guarded_viser_server
 from studio.editor.tab import Tab
 from studio.editor.timeline import Animator
+from studio.json_text import JsonTextError, parse_json
 from studio.motion_file import MotionFileError, parse_motion
 from studio.service import Change, Studio
 from studio.sites import SitePolicy
@@ -245,9 +245,9 @@ class Editor:
         """An uploaded ``ixi-motion/1`` file as a new library motion (its name, or a free
         variant of it), opened."""
         try:
-            motion = parse_motion(json.loads(data.decode("utf-8")))
-        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise MotionFileError(f"{filename}: not a JSON motion file: {exc}") from exc
+            motion = parse_motion(parse_json(data))
+        except JsonTextError as exc:
+            raise MotionFileError(f"{filename}: not a JSON motion file: {exc}") from None
         name = motion.name
         for i in range(2, 1000):
             if name not in self.library_names():
