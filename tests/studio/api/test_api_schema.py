@@ -19,6 +19,7 @@ from schemathesis.checks import not_a_server_error
 from studio.api import create_app
 from studio.robot_control import RobotControl
 from studio.service import Studio
+from studio.sites import SitePolicy
 from tests.studio.api.conftest import library_copy
 from tests.studio.patience import PATIENT_LINK_TIMEOUT_S
 
@@ -26,7 +27,9 @@ _LIBRARY = tempfile.TemporaryDirectory(prefix="ixi-schema-library-")
 _STUDIO = Studio(library_copy(Path(_LIBRARY.name)))
 # Not a lost-link test: a link starved on a loaded machine must not turn the robot routes 503.
 _ROBOT = RobotControl(_STUDIO, "twin", link_timeout_s=PATIENT_LINK_TIMEOUT_S)
-APP = create_app(_STUDIO, robot=_ROBOT)
+# schemathesis's ASGI client calls itself "testserver": a Host the studio serves only when
+# told to, as `ixi-studio serve --allow-host` does.
+APP = create_app(_STUDIO, robot=_ROBOT, sites=SitePolicy.for_bind("127.0.0.1", ["testserver"]))
 # The event streams never end by themselves: each has its own test.
 SCHEMA = (
     schemathesis.openapi.from_asgi("/openapi.json", APP)
@@ -48,4 +51,6 @@ def robot() -> Iterator[RobotControl]:
 def test_no_input_makes_a_server_error(case: Any, table_cache: Path) -> None:
     # table_cache puts the thesis table in the user cache: without it /api/workspace answers
     # 503 (by design, while the table builds), which this test would count as a server error.
-    case.call_and_validate(checks=[not_a_server_error])
+    response = case.call_and_validate(checks=[not_a_server_error])
+    # A 403 would mean the site guard refused the test client, and nothing else was tested.
+    assert response.status_code != 403, response.text

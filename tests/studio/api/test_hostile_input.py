@@ -11,9 +11,10 @@ from typing import Any
 import httpx
 import pytest
 
-from studio.store import LOCK_STRIPES
+from studio.store import LOCK_STRIPES, MotionNotFoundError
 from tests.studio import http
 from tests.studio.api.conftest import LIBRARY, Served
+from tests.studio.patience import HANG_S
 
 JSON = {"content-type": "application/json"}
 
@@ -144,17 +145,20 @@ def test_a_malformed_if_match_says_so(served: Served) -> None:
 
 
 def test_refused_deletes_leave_nothing_behind(served: Served) -> None:
-    for i in range(200):
-        assert http.delete(f"{served.url}/api/motions/ghost-{i}").status_code == 404
+    with httpx.Client(base_url=served.url, timeout=HANG_S) as client:
+        for i in range(200):
+            assert client.delete(f"/api/motions/ghost-{i}").status_code == 404
+        for i in range(5):
+            assert client.put(f"/api/motions/real-{i}", json=_doc()).status_code == 201
+            assert client.delete(f"/api/motions/real-{i}").status_code == 204
     store = served.studio.store
     for i in range(2000):
-        with pytest.raises(Exception, match="no motion"):
+        with pytest.raises(MotionNotFoundError):
             store.delete(f"phantom-{i}")
-    for i in range(100):
-        assert http.put(f"{served.url}/api/motions/real-{i}", json=_doc()).status_code == 201
-        assert http.delete(f"{served.url}/api/motions/real-{i}").status_code == 204
+        with store._locked(f"writer-{i}"):  # what every save of a new name takes
+            pass
     locks = Path(store.folder) / ".locks"
-    assert len(list(locks.iterdir())) <= LOCK_STRIPES
+    assert 0 < len(list(locks.iterdir())) <= LOCK_STRIPES
 
 
 @pytest.mark.parametrize("name", ["CON", "con", "Nul", "COM1", "lpt9", "AUX", "PRN"])
