@@ -14,6 +14,7 @@ from studio.api import create_app
 from studio.cli_common import CliError, geometry_of
 from studio.robot_control import TWIN, RobotControl
 from studio.service import Studio
+from studio.sites import SitePolicy
 
 DEFAULT_LIBRARY = Path("trajectories")
 
@@ -22,12 +23,14 @@ class _EditorPart:
     """The viser editor as a part of the app's lifespan. It prints its URL once started: viser
     moves to the next free port when the asked one is taken."""
 
-    def __init__(self, studio: Studio, robot: RobotControl | None, host: str, port: int) -> None:
+    def __init__(
+        self, studio: Studio, robot: RobotControl | None, host: str, port: int, sites: SitePolicy
+    ) -> None:
         from studio.editor.app import Editor  # viser only when the editor is wanted
         from studio.editor_robot import EditorRobot
 
         linked = None if robot is None else EditorRobot(robot)
-        self.editor = Editor(studio, host=host, port=port, robot=linked)
+        self.editor = Editor(studio, host=host, port=port, robot=linked, sites=sites)
         self.app: Any = None
 
     def start(self) -> None:
@@ -65,7 +68,7 @@ def _loopback(host: str) -> bool:
 
 @click.command("serve")
 @click.option("--robot", "robot_url", default=TWIN, show_default=True,
-              help="'twin' (a simulated robot in this process), a serial device, "
+              help="'twin' (a simulated robot, in the robot's own process), a serial device, "
                    "socket://host:port, or 'none'.")  # fmt: skip
 @click.option("--host", default="127.0.0.1", show_default=True, help="Address to bind.")
 @click.option("--port", default=8000, show_default=True, help="The API's and landing page's port.")
@@ -85,7 +88,16 @@ def _loopback(host: str) -> bool:
     "--cors-origin",
     "cors_origins",
     multiple=True,
-    help="Allow browsers on this origin to call the API (repeatable; none by default).",
+    help="Allow pages on this origin to call the API (repeatable; none by default): every "
+    "other site's page gets 403.",
+)
+@click.option(
+    "--allow-host",
+    "allow_hosts",
+    multiple=True,
+    metavar="NAME",
+    help="Serve requests whose Host is NAME too (repeatable): loopback names and the bound "
+    "address always are; any other name gets 403, against DNS rebinding.",
 )
 @click.option("--plant", type=click.Choice(["integrating", "identified"]), default="integrating",
               show_default=True, help="The plant model of the reviews.")  # fmt: skip
@@ -101,12 +113,14 @@ def serve(
     library: Path,
     token: str | None,
     cors_origins: tuple[str, ...],
+    allow_hosts: tuple[str, ...],
     plant: str,
     open_browser: bool,
 ) -> None:
     """Start the studio: the REST API and landing page, the 3D editor and the robot link.
 
-    With no options it starts a twin of the robot in this process and connects to it. Ctrl-C
+    With no options it starts a twin of the robot beside the link, in a process of their own, and
+    connects to it. Ctrl-C
     or SIGTERM stops the robot first, then closes everything.
     """
     if not _loopback(host) and not token:
@@ -121,9 +135,12 @@ def serve(
     editor = None
     if not no_editor:
         # The editor has no token check of its own: it stays on loopback whatever --host says.
-        editor = _EditorPart(studio, robot, "127.0.0.1", editor_port)
+        editor_sites = SitePolicy.for_bind("127.0.0.1", allow_hosts)
+        editor = _EditorPart(studio, robot, "127.0.0.1", editor_port, editor_sites)
         parts.append(editor)
-    app = create_app(studio, robot=robot, parts=parts, token=token, cors_origins=cors_origins)
+    sites = SitePolicy.for_bind(host, allow_hosts, cors_origins)
+    app = create_app(studio, robot=robot, parts=parts, token=token, cors_origins=cors_origins,
+                     sites=sites)  # fmt: skip
     if editor is not None:
         editor.app = app
     url = f"http://{_shown(host)}:{port}"

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
+from typing import Any
 
 from studio.editor.robot_panel import Activity, Connection, RobotEvent, RobotState, Telemetry
 from studio.listeners import Listeners
@@ -33,27 +34,7 @@ class EditorRobot:
         robot.subscribe(self._telemetry)
 
     def state(self) -> RobotState:
-        summary = self.robot.summary()
-        connection: Connection = "connected" if summary["connected"] else "disconnected"
-        if not summary["connected"] and summary["error"]:
-            connection = "lost"
-        run = summary["run"] or {}
-        state = summary["state"]
-        activity: Activity = "idle"
-        if state in ("loading", "running"):
-            activity = "playing"
-        elif run.get("outcome") in ("stopped", "estopped", "fault"):
-            activity = run["outcome"]
-        elif state == "estopped":
-            activity = "estopped"
-        return RobotState(
-            connection=connection,
-            port=summary["url"] or "",
-            activity=activity,
-            motion=run.get("motion", "") or "",
-            motion_sha256="",
-            message=summary["error"] or run.get("error") or "",
-        )
+        return _state_of(self.robot.summary())
 
     def ports(self) -> list[str]:
         return [TWIN, *(p["device"] for p in RobotControl.ports())]
@@ -80,13 +61,14 @@ class EditorRobot:
         return self._listeners.subscribe(listener)
 
     def _telemetry(self, sample: TelemetrySample) -> None:
-        """From the link's thread: the state when it changed, and every other sample while a
-        motion plays, with its time within the motion."""
+        """From `RobotControl`'s reader thread (not the link's: that runs in the robot's
+        process): the state when it changed, and every other sample while a motion plays, with
+        its time within the motion. One summary a sample serves both."""
         self._count += 1
-        self._announce()
+        summary = self.robot.summary()
+        self._announce(summary)
         if sample.state is not State.RUNNING or self._count % TELEMETRY_EVERY:
             return
-        summary = self.robot.summary()
         run = summary["run"]
         if run is None or sample.executed_seq is None:
             return
@@ -94,8 +76,8 @@ class EditorRobot:
         t_s = max(0, sample.executed_seq - approach) / CONTROL_RATE_HZ
         self._emit(Telemetry(motion=run["motion"], t_s=t_s, angles_rad=sample.measured_rad))
 
-    def _announce(self) -> None:
-        state = self.state()
+    def _announce(self, summary: dict[str, Any] | None = None) -> None:
+        state = _state_of(self.robot.summary() if summary is None else summary)
         with self._lock:
             changed, self._last = state != self._last, state
         if changed:
@@ -103,3 +85,27 @@ class EditorRobot:
 
     def _emit(self, event: RobotEvent) -> None:
         self._listeners.emit(event)
+
+
+def _state_of(summary: dict[str, Any]) -> RobotState:
+    """The panel's state from `RobotControl.summary`."""
+    connection: Connection = "connected" if summary["connected"] else "disconnected"
+    if not summary["connected"] and summary["error"]:
+        connection = "lost"
+    run = summary["run"] or {}
+    state = summary["state"]
+    activity: Activity = "idle"
+    if state in ("loading", "running"):
+        activity = "playing"
+    elif run.get("outcome") in ("stopped", "estopped", "fault"):
+        activity = run["outcome"]
+    elif state == "estopped":
+        activity = "estopped"
+    return RobotState(
+        connection=connection,
+        port=summary["url"] or "",
+        activity=activity,
+        motion=run.get("motion", "") or "",
+        motion_sha256="",
+        message=summary["error"] or run.get("error") or "",
+    )

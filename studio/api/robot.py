@@ -3,15 +3,20 @@
 from __future__ import annotations
 
 import asyncio
+import functools
+import itertools
 import json
-from collections.abc import AsyncIterator
+import logging
+from collections.abc import AsyncIterator, Callable
 from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Query, Request
 from fastapi.responses import StreamingResponse
 from pydantic import BaseModel, Field
+from starlette.types import Receive, Scope, Send
 
 from studio.api.deps import robot_of
+from studio.api.json_route import JSONRoute
 from studio.robot.errors import (
     HandshakeError,
     LinkLostError,
@@ -22,14 +27,20 @@ from studio.robot.errors import (
 from studio.robot_control import RobotControl
 from studio.store import NAME_RE
 
-router = APIRouter(prefix="/api/robot", tags=["robot"])
+router = APIRouter(prefix="/api/robot", tags=["robot"], route_class=JSONRoute)
+_log = logging.getLogger(__name__)
+
+MAX_TELEMETRY_STREAMS = 128
+"""Telemetry streams open at once; one more is answered 503."""
+MAX_TELEMETRY_HZ = 100.0
+"""The robot sends telemetry at 100 Hz: a faster stream would repeat itself."""
 
 
 class ConnectRequest(BaseModel):
     url: str = Field(
         min_length=1,
         max_length=512,
-        description="'twin' (a twin in this process), a device path, or socket://host:port.",
+        description="'twin' (a simulated robot), a device path, or socket://host:port.",
     )
 
 
@@ -121,22 +132,131 @@ def estop(request: Request) -> dict[str, Any]:
     return robot.summary()
 
 
-@router.get("/telemetry", response_class=StreamingResponse)
+@router.get(
+    "/telemetry",
+    response_class=StreamingResponse,
+    responses={503: {"description": f"{MAX_TELEMETRY_STREAMS} streams are open already."}},
+)
 async def telemetry(
     request: Request,
     rate_hz: Annotated[float, Query(gt=0, le=100, description="Events per second.")] = 50.0,
 ) -> StreamingResponse:
     """Server-Sent Events, ``event: robot``, the robot's summary (state, run, measured wheel
-    angles, duty, saturation) at ``rate_hz``."""
-    robot = _robot(request)
-    period = 1.0 / rate_hz
+    angles, duty, saturation) at ``rate_hz`` at most: a client too slow for it gets the latest
+    summary each time, not a backlog."""
+    broadcaster = _broadcaster(request)
+    key = broadcaster.join(rate_hz)
+    if key is None:
+        raise HTTPException(
+            503,
+            f"too many telemetry streams: {MAX_TELEMETRY_STREAMS} are open, the most this "
+            "studio serves; close one, or poll GET /api/robot",
+        )
+    return _Stream(broadcaster.frames(1.0 / rate_hz), functools.partial(broadcaster.leave, key))
 
-    async def stream() -> AsyncIterator[bytes]:
+
+def _broadcaster(request: Request) -> TelemetryBroadcaster:
+    """The app's broadcaster, made on first use (on the event loop, whose tasks it runs)."""
+    state = request.app.state
+    broadcaster: TelemetryBroadcaster | None = getattr(state, "robot_telemetry", None)
+    if broadcaster is None:
+        broadcaster = state.robot_telemetry = TelemetryBroadcaster(_robot(request))
+    return broadcaster
+
+
+class TelemetryBroadcaster:
+    """The robot's summary, formatted once a tick for every telemetry stream of an app.
+
+    One task ticks at the highest rate a stream asked for (100 Hz at most: the link's telemetry
+    rate) while any stream is open; each stream takes the latest frame when its own period
+    comes round, so a hundred streams cost one ``json.dumps(summary())`` a tick.
+    """
+
+    def __init__(self, robot: RobotControl) -> None:
+        self.robot = robot
+        self.frame = b""
+        self.serial = 0
+        """Counts the frames made: a stream sends a frame once."""
+        self._rates: dict[int, float] = {}
+        self._keys = itertools.count()
+        self._tick = asyncio.Event()
+        self._task: asyncio.Task[None] | None = None
+
+    @property
+    def streams(self) -> int:
+        return len(self._rates)
+
+    def join(self, rate_hz: float) -> int | None:
+        """A new stream at ``rate_hz``: its key, or None when `MAX_TELEMETRY_STREAMS` are open."""
+        if len(self._rates) >= MAX_TELEMETRY_STREAMS:
+            return None
+        key = next(self._keys)
+        self._rates[key] = min(rate_hz, MAX_TELEMETRY_HZ)
+        if self._task is None or self._task.done():
+            self._publish()  # the first stream's first frame is there at once
+            self._task = asyncio.get_running_loop().create_task(self._run())
+        return key
+
+    def leave(self, key: int) -> None:
+        """The stream ``key`` ended; with the last one the ticking stops (at its next tick)."""
+        self._rates.pop(key, None)
+
+    async def frames(self, period_s: float) -> AsyncIterator[bytes]:
+        """A stream's body: the comment that opens it, then the latest frame at most once per
+        ``period_s``, each frame once."""
         yield b": connected\n\n"
-        while not await request.is_disconnected():
-            data = json.dumps(robot.summary())
-            yield f"event: robot\ndata: {data}\n\n".encode()
-            await asyncio.sleep(period)
+        loop = asyncio.get_running_loop()
+        due = loop.time()
+        sent = 0
+        while True:
+            while self.serial <= sent:
+                await self._tick.wait()
+            sent = self.serial
+            yield self.frame
+            # The k-th frame no earlier than k periods after the first; one late by more than a
+            # period restarts the schedule instead of catching up in a burst.
+            due += period_s
+            now = loop.time()
+            if now - due > period_s:
+                due = now
+            await asyncio.sleep(max(0.0, due - now))
 
-    return StreamingResponse(stream(), media_type="text/event-stream",
-                             headers={"Cache-Control": "no-store"})  # fmt: skip
+    async def _run(self) -> None:
+        loop = asyncio.get_running_loop()
+        due = loop.time()
+        while self._rates:
+            due += 1.0 / max(self._rates.values())
+            now = loop.time()
+            if now > due:
+                due = now
+            await asyncio.sleep(due - now)
+            if self._rates:
+                try:
+                    self._publish()
+                except Exception:  # a stream waits for the next tick: the ticking must go on
+                    _log.exception("the robot's summary failed")
+
+    def _publish(self) -> None:
+        # summary() formats the robot process's cached snapshot: no IO, no lock held long.
+        data = json.dumps(self.robot.summary())
+        self.frame = f"event: robot\ndata: {data}\n\n".encode()
+        self.serial += 1
+        tick, self._tick = self._tick, asyncio.Event()
+        tick.set()
+
+
+class _Stream(StreamingResponse):
+    """An event stream that gives its broadcaster slot back however it ends (the client gone,
+    the server shutting down), even if its body never started."""
+
+    def __init__(self, content: AsyncIterator[bytes], release: Callable[[], None]) -> None:
+        super().__init__(
+            content, media_type="text/event-stream", headers={"Cache-Control": "no-store"}
+        )
+        self._release = release
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        try:
+            await super().__call__(scope, receive, send)
+        finally:
+            self._release()

@@ -24,7 +24,8 @@ def test_serve_starts_the_twin_and_stops_cleanly_on_sigterm(tmp_path: Path) -> N
     shutil.copy(LIBRARY / "shake-no.json", library)
     port = free_port()
     server = subprocess.Popen(
-        [str(EXE), "serve", "--no-editor", "--port", str(port), "--library", str(library)],
+        [str(EXE), "serve", "--no-editor", "--port", str(port), "--library", str(library),
+         "--allow-host", "studio.lan"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     url = f"http://127.0.0.1:{port}"
@@ -52,6 +53,10 @@ def test_serve_starts_the_twin_and_stops_cleanly_on_sigterm(tmp_path: Path) -> N
             http.post(f"{url}/api/robot/connect", json={"url": "twin"})
         assert played.status_code == 200, played.text
         assert "text/html" in http.get(f"{url}/").headers["content-type"]
+        assert http.get(f"{url}/api/health", headers={"host": "studio.lan"}).status_code == 200
+        assert http.get(f"{url}/api/health", headers={"host": "evil.lan"}).status_code == 403
+        foreign = http.post(f"{url}/api/robot/estop", headers={"origin": "http://evil.lan"})
+        assert foreign.status_code == 403
     finally:
         server.send_signal(signal.SIGTERM)
         out, err = server.communicate(timeout=HANG_S)
