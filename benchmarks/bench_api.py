@@ -125,6 +125,7 @@ async def hostile_load(url: str, clients: int, streams: int, plays: int) -> dict
         "plays": len(out.plays),
         "plays_completed": completed,
         "aborted": [p for p in out.plays if p["outcome"] != "completed"],
+        "play_runs": out.plays,
         "streams_held": len(out.stream_events) - out.stream_refused,
         "streams_refused": out.stream_refused,
         "stream_events_per_s": statistics.median(out.stream_events) / seconds
