@@ -36,6 +36,7 @@ from studio.robot.errors import (
     HandshakeError,
     LinkLostError,
     NoRobotError,
+    PortError,
     ProtocolError,
     RefusedError,
     RobotError,
@@ -63,7 +64,7 @@ FRESH_S = 0.5
 _ERRORS: dict[str, type[RobotError]] = {
     cls.__name__: cls
     for cls in (RobotError, HandshakeError, NoRobotError, RefusedError, LinkLostError,
-                RobotFaultError, ProtocolError)
+                RobotFaultError, ProtocolError, PortError)
 }  # fmt: skip
 """The errors the robot's process may answer with, by name: they come back as themselves, so
 that the API maps them to the same statuses as when the link lived in this process."""

@@ -21,6 +21,7 @@ from studio.robot.errors import (
     HandshakeError,
     LinkLostError,
     NoRobotError,
+    PortError,
     RefusedError,
     RobotError,
 )
@@ -68,7 +69,7 @@ def _http(exc: RobotError) -> HTTPException:
         return HTTPException(503, str(exc))
     if isinstance(exc, RefusedError | HandshakeError):
         return HTTPException(409, str(exc))
-    if "cannot be opened" in str(exc):
+    if isinstance(exc, PortError):
         return HTTPException(422, str(exc))
     return HTTPException(409, str(exc))
 

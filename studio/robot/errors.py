@@ -9,6 +9,10 @@ class RobotError(IxiError):
     """Base class of every error of the robot link, the protocol and the twin."""
 
 
+class PortError(RobotError):
+    """The port cannot be opened: no such device, no permission, a URL pyserial cannot read."""
+
+
 class ProtocolError(RobotError):
     """A message or a frame breaks the wire format of docs/protocol.md."""
 

@@ -30,6 +30,7 @@ from studio.robot.errors import (
     HandshakeError,
     LinkLostError,
     NoRobotError,
+    PortError,
     RobotError,
     RobotFaultError,
 )
@@ -158,7 +159,7 @@ class RobotLink:
                 self.url, baudrate=self._baudrate, timeout=READ_TIMEOUT_S, write_timeout=0.5
             )
         except (serial.SerialException, ValueError, OSError) as error:
-            raise RobotError(f"port {self.url!r} cannot be opened: {error}") from None
+            raise PortError(f"port {self.url!r} cannot be opened: {error}") from None
         with self._lock:
             self._port = port
             self._closing.clear()

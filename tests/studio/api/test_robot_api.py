@@ -151,3 +151,12 @@ def test_telemetry_streams_at_the_asked_rate(robot_served: Served) -> None:
 def test_without_a_robot_the_robot_routes_answer_503(served: Served) -> None:
     answer = _get(served, "/api/robot")
     assert answer.status_code == 503 and "no robot link" in answer.json()["detail"]
+
+
+def test_a_port_that_cannot_be_opened_is_the_requests_fault(robot_served: Served) -> None:
+    answer = _post(robot_served, "/api/robot/connect", {"url": "/dev/ixi-no-such-port"})
+    assert answer.status_code == 422
+    assert "'/dev/ixi-no-such-port' cannot be opened" in answer.json()["detail"]
+    state = _get(robot_served, "/api/robot").json()
+    assert state["connected"] is False and state["state"] == "disconnected"
+    assert "cannot be opened" in state["error"]
