@@ -11,7 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from enum import StrEnum
 from functools import cached_property
@@ -55,10 +55,12 @@ __all__ = [
     "MOTION_FORMAT",
     "NAME_PATTERN",
     "POSE_FIELDS",
+    "SHAPES",
     "Interpolation",
     "Motion",
     "MotionError",
     "Samples",
+    "Shape",
     "check_name",
 ]
 """The limits and rules live in `engine.motion_errors`; this module re-exports the public ones
@@ -97,7 +99,8 @@ class Interpolation(StrEnum):
 
 
 _CODES = {kind: code for code, kind in enumerate(Interpolation)}
-_LINEAR, _CUBIC, _MINIMUM_JERK, _EASE, _HOLD = (_CODES[kind] for kind in Interpolation)
+"""Each interpolation's small-integer code, what the sampler's per-segment arrays hold."""
+_CUBIC = _CODES[Interpolation.CUBIC]
 
 
 class Samples(NamedTuple):
@@ -515,34 +518,58 @@ def _cubic(
         horner(out[2], a1, d1)
 
 
+Shape = Callable[[FloatArray], tuple[FloatArray, FloatArray, FloatArray]]
+"""s(τ), s'(τ), s''(τ) of a segment's normalised time τ in [0, 1], (M,) each: the segment's
+pose is p0 + (p1 − p0) s(τ)."""
+
+
+def _linear(x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    return x.copy(), np.ones_like(x), np.zeros_like(x)
+
+
+def _minimum_jerk(x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    # 10τ³ − 15τ⁴ + 6τ⁵ (Flash and Hogan's rest-to-rest minimum-jerk profile), by products:
+    # numpy's float power is an order of magnitude slower.
+    x2, y = x * x, x * (1.0 - x)
+    return x2 * x * (10.0 + x * (-15.0 + 6.0 * x)), 30.0 * y * y, 60.0 * y * (1.0 - 2.0 * x)
+
+
+def _ease_in_out(x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    angle = math.pi * x
+    return (
+        0.5 * (1.0 - np.cos(angle)),
+        0.5 * math.pi * np.sin(angle),
+        0.5 * math.pi**2 * np.cos(angle),
+    )
+
+
+def _hold(x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    zeros = np.zeros_like(x)
+    return zeros, zeros, zeros
+
+
+SHAPES: dict[Interpolation, Shape | None] = {
+    Interpolation.LINEAR: _linear,
+    Interpolation.CUBIC: None,  # the spline through its run of cubic segments (`_cubic`)
+    Interpolation.MINIMUM_JERK: _minimum_jerk,
+    Interpolation.EASE_IN_OUT: _ease_in_out,
+    Interpolation.HOLD: _hold,
+}
+"""Each interpolation's shape function: a new `Interpolation` needs an entry here, and one line
+in docs/file-format.md."""
+
+
 def _shape_functions(codes: npt.NDArray[np.int8], tau: FloatArray, order: int) -> list[FloatArray]:
-    """s(τ) and its τ-derivatives up to ``order``, (M,) each, for the non-cubic types; the
-    segment's pose is p0 + (p1 − p0) s(τ). Cubic rows keep the linear one: their spline
-    replaces it."""
-    s = [tau.copy(), np.ones_like(tau), np.zeros_like(tau)][: order + 1]
-    for code in (_MINIMUM_JERK, _EASE, _HOLD):
-        rows = np.flatnonzero(codes == code)
+    """s(τ) and its τ-derivatives up to ``order``, (M,) each, for the non-cubic types. Cubic
+    rows keep the linear one: their spline replaces it."""
+    s = list(_linear(tau))[: order + 1]
+    for kind, shape in SHAPES.items():
+        if shape is None or shape is _linear:
+            continue
+        rows = np.flatnonzero(codes == _CODES[kind])
         if rows.size == 0:
             continue
-        x = tau[rows]
-        if code == _MINIMUM_JERK:
-            # 10τ³ − 15τ⁴ + 6τ⁵ (Flash and Hogan's rest-to-rest minimum-jerk profile), by
-            # products: numpy's float power is an order of magnitude slower.
-            x2, y = x * x, x * (1.0 - x)
-            values = [
-                x2 * x * (10.0 + x * (-15.0 + 6.0 * x)),
-                30.0 * y * y,
-                60.0 * y * (1.0 - 2.0 * x),
-            ]
-        elif code == _EASE:
-            angle = math.pi * x
-            values = [
-                0.5 * (1.0 - np.cos(angle)),
-                0.5 * math.pi * np.sin(angle),
-                0.5 * math.pi**2 * np.cos(angle),
-            ]
-        else:
-            values = [np.zeros_like(x)] * 3
+        values = shape(tau[rows])
         for k in range(order + 1):
             s[k][rows] = values[k]
     return s

@@ -13,7 +13,7 @@ import numpy.typing as npt
 import pytest
 from scipy.interpolate import CubicSpline
 
-from engine.motion import MAX_KEYFRAMES, MOTION_FORMAT, Interpolation, Motion, MotionError
+from engine.motion import MAX_KEYFRAMES, MOTION_FORMAT, SHAPES, Interpolation, Motion, MotionError
 from tests.poses import box_poses
 
 FloatArray = npt.NDArray[np.float64]
@@ -52,6 +52,19 @@ def left_of(t: float) -> float:
 
 
 # --- sampling ------------------------------------------------------------------------------
+
+
+def test_every_interpolation_has_its_shape_function() -> None:
+    """A new `Interpolation` without an entry in SHAPES would sample as a straight line."""
+    assert set(SHAPES) == set(Interpolation)
+    tau = np.linspace(0.0, 1.0, 11)
+    for kind, shape in SHAPES.items():
+        if shape is None:
+            continue
+        s, ds, dds = shape(tau)
+        ends = (0.0, 0.0) if kind is Interpolation.HOLD else (0.0, 1.0)
+        assert (s[0], s[-1]) == pytest.approx(ends), kind
+        assert ds.shape == dds.shape == tau.shape
 
 
 @pytest.mark.parametrize("kinds", [[kind] * 4 for kind in KINDS] + [MIXED])
