@@ -23,8 +23,7 @@ from tests.studio.patience import (
     interruptible,
     nodding,
 )
-
-from .conftest import EXE, TwinProcess, gentle, starvations
+from tests.studio.robot.conftest import EXE, TwinProcess, gentle, starvations
 
 PUSH_FIELDS = {
     "sent", "acked", "retransmits", "underruns", "crc_errors", "duration_s",

@@ -16,7 +16,7 @@ import numpy as np
 
 from engine import inverse
 from engine.review import review
-from studio.cli_common import CliError, emit_json, geometry_of
+from studio.cli.common import CliError, emit_json, geometry_of
 from studio.motion_file import load_motion
 from studio.robot.errors import HandshakeError, LinkLostError, NoRobotError, RefusedError
 from studio.robot.firmware import WATCHDOG_TICKS, FirmwareConfig

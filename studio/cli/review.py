@@ -11,7 +11,7 @@ import click
 from engine import IxiError
 from engine.retime import retime
 from engine.review import Review, review
-from studio.cli_common import emit_json, geometry_of
+from studio.cli.common import emit_json, geometry_of
 from studio.motion_file import load_motion, save_motion
 
 EXIT_NOT_APPROVED = 1

@@ -20,7 +20,7 @@ from engine import Geometry
 from engine.workspace import Test, check
 from engine.workspace_table import Grid, WorkspaceError, WorkspaceTable
 from studio import workspace_cache, workspace_report
-from studio.cli_workspace import SCHEDULER_TIMEOUT_S
+from studio.cli.workspace import SCHEDULER_TIMEOUT_S
 from tests.studio.patience import HANG_S, interruptible
 
 EXE = Path(sys.executable).parent / "ixi-studio"

@@ -1,70 +1,22 @@
-"""The `ixi-studio` command line: robot info, kinematics, firmware export, workspace, review."""
+"""`ixi-studio ik` and `ixi-studio fk`: one pose through the kinematics, and the C header."""
 
 from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 from pathlib import Path
 from typing import Any
 
 import click
 import numpy as np
 
-from engine import IxiError, forward, ik_approx, ik_export, inverse, jacobian
-from studio.cli_common import CliError, emit_json, geometry_of, six_numbers
-from studio.cli_review import review_command
-from studio.cli_robot import push_command, twin_command
-from studio.cli_serve import serve
-from studio.cli_workspace import workspace
+from engine import forward, ik_approx, ik_export, inverse
+from studio.cli.common import emit_json, geometry_of, six_numbers
 
 THESIS_P95_POSITION_MM = 1.0
 """Thesis 4.4: 95 % of position errors of the polynomial IK are below 1 mm."""
 THESIS_P95_ROTATION_DEG = 1.4
 """Thesis 4.4: 95 % of rotation errors are below 0.025 rad = 1.4°."""
-
-
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
-@click.option(
-    "--profile",
-    type=click.Path(exists=True, dir_okay=False, path_type=Path),
-    help="Robot profile TOML (default: the reference IXI-Play, engine/robots/ixi_play.toml).",
-)
-def cli(profile: Path | None) -> None:
-    """IXI Motion Studio: author, check and play motions for the IXI-Play robot."""
-
-
-@cli.command()
-@click.option("--json", "as_json", is_flag=True, help="Machine-readable output.")
-@click.pass_context
-def info(ctx: click.Context, as_json: bool) -> None:
-    """Show the robot profile: geometry, fingerprint, conditioning at home."""
-    g = geometry_of(ctx)
-    home_jacobian = jacobian(g, np.zeros((1, 6)))[0]
-    ring_radius_mm = float(np.linalg.norm(g.ring_joints[:, :2], axis=1).mean())
-    scaled = home_jacobian * np.r_[1.0, 1.0, 1.0, 3 * [1.0 / ring_radius_mm]]
-    condition = float(np.linalg.cond(scaled))
-    data = {
-        "name": g.name,
-        "fingerprint": g.fingerprint(),
-        "wheel_radius_mm": g.wheel_radius,
-        "link_lengths_mm": g.link_lengths.round(6).tolist(),
-        "wheel_limits_deg": [math.degrees(v) for v in g.wheel_limits],
-        "ring_joint_radius_mm": round(ring_radius_mm, 3),
-        "home_jacobian_condition": round(condition, 3),
-    }
-    if as_json:
-        emit_json(data)
-        return
-    click.echo(f"robot profile   {g.name}")
-    click.echo(f"fingerprint     {data['fingerprint']}")
-    click.echo(
-        f"wheel radius    {g.wheel_radius:g} mm, range {g.wheel_limits[0]:.4f} .. "
-        f"{g.wheel_limits[1]:.4f} rad"
-    )
-    click.echo(f"rod lengths     {', '.join(f'{v:.2f}' for v in g.link_lengths)} mm")
-    click.echo(f"ring joints     mean radius {ring_radius_mm:.2f} mm")
-    click.echo(f"cond J(home)    {condition:.2f}  (rotations scaled by the ring joint radius)")
 
 
 class _PoseFirstGroup(click.Group):
@@ -76,7 +28,7 @@ class _PoseFirstGroup(click.Group):
         return super().parse_args(ctx, args)
 
 
-@cli.group(cls=_PoseFirstGroup)
+@click.group(cls=_PoseFirstGroup)
 def ik() -> None:
     """Wheel angles for a pose: `ixi-studio ik X Y Z ROLL PITCH YAW`.
 
@@ -274,7 +226,7 @@ def ik_validate(
         )
 
 
-@cli.command(context_settings={"ignore_unknown_options": True})
+@click.command(context_settings={"ignore_unknown_options": True})
 @click.argument("angles", nargs=-1, type=click.UNPROCESSED)
 @click.option("--deg", is_flag=True, help="Wheel angles in, and rotations out, in degrees.")
 @click.option("--json", "as_json", is_flag=True, help="Machine-readable output.")
@@ -305,24 +257,3 @@ def fk(ctx: click.Context, angles: tuple[str, ...], deg: bool, as_json: bool) ->
             click.echo(f"did not converge in {result.iterations} Newton steps", err=True)
     if not result.converged[0]:
         ctx.exit(1)
-
-
-cli.add_command(workspace)
-cli.add_command(review_command)
-cli.add_command(twin_command)
-cli.add_command(push_command)
-cli.add_command(serve)
-
-
-def main(argv: list[str] | None = None) -> None:
-    """Entry point of the `ixi-studio` console script: every error is one line, exit status 2."""
-    try:
-        code = cli.main(args=argv, prog_name="ixi-studio", standalone_mode=False)
-    except (CliError, IxiError, click.UsageError, click.FileError) as exc:
-        message = exc.format_message() if isinstance(exc, click.ClickException) else str(exc)
-        click.echo(f"ixi-studio: error: {message}", err=True)
-        sys.exit(2)
-    except click.Abort:
-        click.echo("ixi-studio: aborted", err=True)
-        sys.exit(130)
-    sys.exit(code if isinstance(code, int) else 0)

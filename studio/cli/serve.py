@@ -11,7 +11,7 @@ import click
 import uvicorn
 
 from studio.api import create_app
-from studio.cli_common import CliError, geometry_of
+from studio.cli.common import CliError, geometry_of
 from studio.robot_control import TWIN, RobotControl
 from studio.service import Studio
 from studio.sites import SitePolicy

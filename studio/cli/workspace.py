@@ -17,7 +17,7 @@ import click
 from engine import Geometry
 from engine.workspace_table import Grid, WorkspaceTable
 from studio import workspace_cache, workspace_report
-from studio.cli_common import CliError, emit_json, geometry_of
+from studio.cli.common import CliError, emit_json, geometry_of
 
 
 @click.group()
