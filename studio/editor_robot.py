@@ -1,6 +1,6 @@
-"""The editor's robot panel on the service's robot link: `RobotControl` seen as the editor needs.
+"""The editor's robot panel on the service's robot: `RobotControl` as the `RobotBackend` it needs.
 
-The editor defines the small interface it needs (`studio.editor.robot_panel.RobotControl`) and
+The editor defines the small interface it needs (`studio.editor.robot_panel.RobotBackend`) and
 never imports the link; this adapter gives it the service's `studio.robot_control.RobotControl`,
 so that the landing page, the API and every editor tab drive one robot.
 """
@@ -23,7 +23,7 @@ TELEMETRY_EVERY = 2
 
 
 class EditorRobot:
-    """`studio.editor.robot_panel.RobotControl` over the service's robot."""
+    """`studio.editor.robot_panel.RobotBackend` over the service's robot."""
 
     def __init__(self, robot: RobotControl) -> None:
         self.robot = robot
@@ -106,6 +106,5 @@ def _state_of(summary: dict[str, Any]) -> RobotState:
         port=summary["url"] or "",
         activity=activity,
         motion=run.get("motion", "") or "",
-        motion_sha256="",
         message=summary["error"] or run.get("error") or "",
     )

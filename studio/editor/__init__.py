@@ -1,6 +1,6 @@
 """The 3D motion editor in the browser (viser): `Editor`, and the robot link's seam."""
 
 from studio.editor.app import Editor
-from studio.editor.robot_panel import RobotControl, RobotEvent, RobotState, Telemetry
+from studio.editor.robot_panel import RobotBackend, RobotEvent, RobotState, Telemetry
 
-__all__ = ["Editor", "RobotControl", "RobotEvent", "RobotState", "Telemetry"]
+__all__ = ["Editor", "RobotBackend", "RobotEvent", "RobotState", "Telemetry"]

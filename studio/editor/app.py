@@ -16,7 +16,7 @@ from engine.errors import IxiError
 from engine.motion import Motion
 from studio.editor import edits
 from studio.editor.derived import Derived
-from studio.editor.robot_panel import RobotControl, RobotEvent
+from studio.editor.robot_panel import RobotBackend, RobotEvent
 from studio.editor.session import Session
 from studio.editor.site_guard import guarded_viser_server
 from studio.editor.tab import Tab
@@ -60,7 +60,7 @@ class Editor:
         studio: Studio,
         host: str = "127.0.0.1",
         port: int = 8080,
-        robot: RobotControl | None = None,
+        robot: RobotBackend | None = None,
         motion: str | None = None,
         sites: SitePolicy | None = None,
     ) -> None:

@@ -1,6 +1,6 @@
-"""The robot panel and the small interface it needs from the robot link (`RobotControl`).
+"""The robot panel and the small interface it needs from the robot link (`RobotBackend`).
 
-The link (studio/robot/) implements `RobotControl`; the editor never imports it. With no link
+The link (studio/robot/) implements `RobotBackend`; the editor never imports it. With no link
 the panel says so and every robot control is disabled, except that the e-stop stays visible.
 """
 
@@ -40,7 +40,6 @@ class RobotState:
     activity: Activity = "idle"
     motion: str = ""
     """The motion playing (or last played), by library name."""
-    motion_sha256: str = ""
     message: str = ""
     """The link's last word for people: an error, why it stopped."""
 
@@ -53,15 +52,13 @@ class Telemetry:
     t_s: float
     """Time within the playing motion, s."""
     angles_rad: FloatArray
-    """(6,) measured wheel angles, rad."""
-    pose: FloatArray | None = None
-    """(6,) the measured pose if the link computes it; else the editor solves FK itself."""
+    """(6,) measured wheel angles, rad: the editor solves FK for the pose it draws."""
 
 
 RobotEvent = RobotState | Telemetry
 
 
-class RobotControl(Protocol):
+class RobotBackend(Protocol):
     """What the editor needs from the robot link. Methods may block briefly (a serial write);
     the editor calls them from viser's worker threads, never from its event loop. Failures
     raise an exception whose message says why (the panel shows it)."""
@@ -122,7 +119,7 @@ class RobotPanel:
         scene: viser.SceneApi,
         geometry: Geometry,
         inbox: Inbox,
-        robot: RobotControl | None,
+        robot: RobotBackend | None,
         on_connect: Callable[[str], None],
         on_disconnect: Callable[[], None],
         on_play: Callable[[], None],
@@ -213,9 +210,6 @@ class RobotPanel:
         if sample is None or self.measured is None:
             return None
         angles = np.asarray(sample.angles_rad, dtype=np.float64)
-        if sample.pose is not None:
-            pose = np.asarray(sample.pose, dtype=np.float64)
-        else:
-            pose = forward(self.geometry, angles[None]).poses[0]
+        pose = forward(self.geometry, angles[None]).poses[0]
         self.measured.show(RobotPose(pose, angles))
         return sample

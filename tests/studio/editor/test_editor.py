@@ -211,7 +211,7 @@ def test_make_feasible_retimes_a_motion_that_saturates(
 
 
 class FakeRobot:
-    """A `RobotControl` that records what it is asked and says what it is told to."""
+    """A `RobotBackend` that records what it is asked and says what it is told to."""
 
     def __init__(self) -> None:
         self.calls: list[tuple[str, ...]] = []
