@@ -9,7 +9,7 @@ from collections.abc import AsyncIterator
 from fastapi import APIRouter, Request
 from fastapi.responses import StreamingResponse
 
-from studio.api.deps import studio_of
+from studio.api.deps import StudioDep
 from studio.api.json_route import JSONRoute
 from studio.service import Change
 
@@ -20,10 +20,9 @@ KEEPALIVE_S = 15.0
 
 
 @router.get("/events", response_class=StreamingResponse)
-async def library_events(request: Request) -> StreamingResponse:
+async def library_events(studio: StudioDep, request: Request) -> StreamingResponse:
     """``event: motion`` with ``{"name", "sha256"}`` (sha256 null: deleted) after every save and
     delete, whoever made it."""
-    studio = studio_of(request)
     loop = asyncio.get_running_loop()
     queue: asyncio.Queue[Change] = asyncio.Queue(maxsize=256)
 

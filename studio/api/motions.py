@@ -16,7 +16,7 @@ from pydantic import BaseModel, Field, ValidationError
 from starlette.concurrency import run_in_threadpool
 
 from engine.motion import Motion
-from studio.api.deps import studio_of
+from studio.api.deps import StudioDep
 from studio.api.json_route import JSONRoute, read_json
 from studio.motion_file import MotionModel
 from studio.store import EXISTING, NAME_RE
@@ -121,9 +121,8 @@ class RetimeResult(BaseModel):
 
 
 @router.get("")
-def list_motions(request: Request) -> list[MotionEntry]:
+def list_motions(studio: StudioDep) -> list[MotionEntry]:
     """Every motion with its verdict (reviewed on first listing, then from the cache)."""
-    studio = studio_of(request)
     entries = []
     for name in studio.store.names():
         stored = studio.store.get(name)
@@ -146,9 +145,9 @@ def list_motions(request: Request) -> list[MotionEntry]:
 
 
 @router.get("/{name}", responses={404: {"description": "No such motion."}})
-def get_motion(name: MotionName, request: Request, response: Response) -> dict[str, Any]:
+def get_motion(name: MotionName, studio: StudioDep, response: Response) -> dict[str, Any]:
     """The ixi-motion/1 document; its hash in the ETag header."""
-    stored = studio_of(request).store.get(name)
+    stored = studio.store.get(name)
     response.headers["ETag"] = f'"{stored.sha256}"'
     return stored.motion.to_dict()
 
@@ -186,14 +185,13 @@ MOTION_BODY: dict[str, Any] = {
 def put_motion(
     name: MotionName,
     motion: Annotated[Motion, Depends(motion_body)],
-    request: Request,
+    studio: StudioDep,
     response: Response,
     if_match: IfMatch = None,
     base_sha256: BaseSha = None,
 ) -> Saved:
     """Save the ixi-motion/1 document as ``name`` (its ``name`` field is replaced by the
     path's)."""
-    studio = studio_of(request)
     base = _base(if_match, base_sha256)
     existed = studio.store.current_sha256(name) is not None
     saved = studio.save(name, motion, base_sha256=base, origin="api")
@@ -204,9 +202,9 @@ def put_motion(
 
 @router.delete("/{name}", status_code=204, responses={404: {}, 409: {}})
 def delete_motion(
-    name: MotionName, request: Request, if_match: IfMatch = None, base_sha256: BaseSha = None
+    name: MotionName, studio: StudioDep, if_match: IfMatch = None, base_sha256: BaseSha = None
 ) -> Response:
-    studio_of(request).delete(name, base_sha256=_base(if_match, base_sha256), origin="api")
+    studio.delete(name, base_sha256=_base(if_match, base_sha256), origin="api")
     return Response(status_code=204)
 
 
@@ -221,10 +219,9 @@ Timestamping = Annotated[
 
 @router.post("/{name}/review", responses={404: {}})
 def review_motion(
-    name: MotionName, request: Request, timestamping: Timestamping = None
+    name: MotionName, studio: StudioDep, timestamping: Timestamping = None
 ) -> ReviewSummary:
     """Review the saved motion (from the cache when this version was reviewed the same way)."""
-    studio = studio_of(request)
     review = studio.review(studio.store.get(name).motion, timestamping=timestamping)
     return ReviewSummary.model_validate(review.summary())
 
@@ -232,11 +229,10 @@ def review_motion(
 @router.post("/{name}/retime", responses={404: {}, 409: {}})
 def retime_motion(
     name: MotionName,
-    request: Request,
+    studio: StudioDep,
     apply: Annotated[bool, Query(description="Save the retimed motion over this one.")] = False,
 ) -> RetimeResult:
     """Stretch the segments that saturate or track badly until the warnings clear."""
-    studio = studio_of(request)
     stored = studio.store.get(name)
     done = studio.retime(stored.motion)
     if apply:

@@ -10,12 +10,12 @@ import logging
 from collections.abc import AsyncIterator, Callable
 from typing import Annotated, Any
 
-from fastapi import APIRouter, HTTPException, Query, Request
+from fastapi import APIRouter, Depends, HTTPException, Query, Request
 from fastapi.responses import StreamingResponse
 from pydantic import BaseModel, Field
 from starlette.types import Receive, Scope, Send
 
-from studio.api.deps import robot_of
+from studio.api.deps import MaybeRobotDep, RobotDep, get_robot, linked
 from studio.api.json_route import JSONRoute
 from studio.robot.errors import (
     HandshakeError,
@@ -53,11 +53,6 @@ class PlayRequest(BaseModel):
     )
 
 
-def _robot(request: Request) -> RobotControl:
-    robot: RobotControl = robot_of(request)
-    return robot
-
-
 def _http(exc: RobotError) -> HTTPException:
     """The status of a robot error. A port that cannot be opened is the request's fault (422);
     a robot with another profile or protocol, a refused motion, a robot busy or not
@@ -75,46 +70,43 @@ def _http(exc: RobotError) -> HTTPException:
 
 
 @router.get("")
-def robot_state(request: Request) -> dict[str, Any]:
+def robot_state(robot: RobotDep) -> dict[str, Any]:
     """Connection, state, the run in progress and the latest telemetry."""
-    return _robot(request).summary()
+    return robot.summary()
 
 
-@router.get("/ports")
-def ports(request: Request) -> list[dict[str, str]]:
+@router.get("/ports", dependencies=[Depends(get_robot)])  # 503 without a link, like the rest
+def ports() -> list[dict[str, str]]:
     """The serial ports this machine lists."""
-    _robot(request)
     return RobotControl.ports()
 
 
 @router.post("/connect", responses={409: {}, 422: {}, 504: {"description": "No answer."}})
-def connect(body: ConnectRequest, request: Request) -> dict[str, Any]:
+def connect(body: ConnectRequest, robot: MaybeRobotDep) -> dict[str, Any]:
     try:
-        return _robot(request).connect(body.url)
+        return linked(robot).connect(body.url)
     except RobotError as exc:
         raise _http(exc) from None
 
 
 @router.post("/disconnect")
-def disconnect(request: Request) -> dict[str, Any]:
-    robot = _robot(request)
+def disconnect(robot: RobotDep) -> dict[str, Any]:
     robot.disconnect()
     return robot.summary()
 
 
 @router.post("/play", responses={404: {}, 409: {"description": "Not approved, changed, busy."}})
-def play(body: PlayRequest, request: Request) -> dict[str, Any]:
+def play(body: PlayRequest, robot: MaybeRobotDep) -> dict[str, Any]:
     """Play a library motion: only the approved version named by its hash."""
     try:
-        return _robot(request).play(body.name, body.sha256)
+        return linked(robot).play(body.name, body.sha256)
     except RobotError as exc:
         raise _http(exc) from None
 
 
 @router.post("/stop", responses={409: {"description": "No robot connected."}})
-def stop(request: Request) -> dict[str, Any]:
+def stop(robot: RobotDep) -> dict[str, Any]:
     """Stop smoothly: the robot is at rest within 200 ms."""
-    robot = _robot(request)
     try:
         robot.stop()
     except RobotError as exc:
@@ -123,9 +115,8 @@ def stop(request: Request) -> dict[str, Any]:
 
 
 @router.post("/estop", responses={409: {"description": "No robot connected."}})
-def estop(request: Request) -> dict[str, Any]:
+def estop(robot: RobotDep) -> dict[str, Any]:
     """E-stop: the robot holds where it is, now."""
-    robot = _robot(request)
     try:
         robot.estop()
     except RobotError as exc:
@@ -140,12 +131,13 @@ def estop(request: Request) -> dict[str, Any]:
 )
 async def telemetry(
     request: Request,
+    robot: MaybeRobotDep,
     rate_hz: Annotated[float, Query(gt=0, le=100, description="Events per second.")] = 50.0,
 ) -> StreamingResponse:
     """Server-Sent Events, ``event: robot``, the robot's summary (state, run, measured wheel
     angles, duty, saturation) at ``rate_hz`` at most: a client too slow for it gets the latest
     summary each time, not a backlog."""
-    broadcaster = _broadcaster(request)
+    broadcaster = _broadcaster(request, linked(robot))
     key = broadcaster.join(rate_hz)
     if key is None:
         raise HTTPException(
@@ -156,12 +148,12 @@ async def telemetry(
     return _Stream(broadcaster.frames(1.0 / rate_hz), functools.partial(broadcaster.leave, key))
 
 
-def _broadcaster(request: Request) -> TelemetryBroadcaster:
+def _broadcaster(request: Request, robot: RobotControl) -> TelemetryBroadcaster:
     """The app's broadcaster, made on first use (on the event loop, whose tasks it runs)."""
     state = request.app.state
     broadcaster: TelemetryBroadcaster | None = getattr(state, "robot_telemetry", None)
     if broadcaster is None:
-        broadcaster = state.robot_telemetry = TelemetryBroadcaster(_robot(request))
+        broadcaster = state.robot_telemetry = TelemetryBroadcaster(robot)
     return broadcaster
 
 

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 from fastapi import APIRouter, Request
 
-from studio.api.deps import studio_of
+from studio.api.deps import StudioDep
 from studio.api.json_route import JSONRoute
 
 router = APIRouter(prefix="/api", tags=["system"], route_class=JSONRoute)
@@ -22,9 +22,8 @@ def health() -> dict[str, str]:
 
 
 @router.get("/info")
-def info(request: Request) -> dict[str, Any]:
+def info(studio: StudioDep, request: Request) -> dict[str, Any]:
     """Versions, the robot profile, the library and the workspace table's state."""
-    studio = studio_of(request)
     state, progress, error = studio.table_state()
     robot = request.app.state.robot
     return {
