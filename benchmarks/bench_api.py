@@ -36,7 +36,7 @@ SERVER = """
 import sys
 import uvicorn
 from studio.api import create_app
-from studio.robot_control import RobotControl
+from studio.robot.control import RobotControl
 from studio.service import Studio
 studio = Studio(sys.argv[1])
 app = create_app(studio, robot=RobotControl(studio, "twin"))

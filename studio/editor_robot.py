@@ -1,7 +1,7 @@
 """The editor's robot panel on the service's robot: `RobotControl` as the `RobotBackend` it needs.
 
 The editor defines the small interface it needs (`studio.editor.robot_panel.RobotBackend`) and
-never imports the link; this adapter gives it the service's `studio.robot_control.RobotControl`,
+never imports the link; this adapter gives it the service's `studio.robot.control.RobotControl`,
 so that the landing page, the API and every editor tab drive one robot.
 """
 
@@ -13,10 +13,10 @@ from typing import Any
 
 from studio.editor.robot_panel import Activity, Connection, RobotEvent, RobotState, Telemetry
 from studio.listeners import Listeners
+from studio.robot.control import TWIN, RobotControl
 from studio.robot.link import TelemetrySample
 from studio.robot.messages import State
 from studio.robot.protocol import CONTROL_RATE_HZ
-from studio.robot_control import TWIN, RobotControl
 
 TELEMETRY_EVERY = 2
 """Forward one telemetry sample in this many (the link's 100 Hz becomes the editor's 50 Hz)."""

@@ -17,7 +17,7 @@ from studio.api import robot as robot_routes
 from studio.api.errors import add_error_handlers
 from studio.api.guards import BearerToken, BodyLimit, SiteGuard
 from studio.motion_file import MotionModel
-from studio.robot_control import RobotControl
+from studio.robot.control import RobotControl
 from studio.service import Studio
 from studio.sites import SitePolicy
 

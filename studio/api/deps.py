@@ -6,7 +6,7 @@ from typing import Annotated, cast
 
 from fastapi import Depends, HTTPException, Request
 
-from studio.robot_control import RobotControl
+from studio.robot.control import RobotControl
 from studio.service import Studio
 
 

@@ -17,6 +17,7 @@ from starlette.types import Receive, Scope, Send
 
 from studio.api.deps import MaybeRobotDep, RobotDep, get_robot, linked
 from studio.api.json_route import JSONRoute
+from studio.robot.control import RobotControl
 from studio.robot.errors import (
     HandshakeError,
     LinkLostError,
@@ -25,7 +26,6 @@ from studio.robot.errors import (
     RefusedError,
     RobotError,
 )
-from studio.robot_control import RobotControl
 from studio.store import NAME_RE
 
 router = APIRouter(prefix="/api/robot", tags=["robot"], route_class=JSONRoute)

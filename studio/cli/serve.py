@@ -12,7 +12,7 @@ import uvicorn
 
 from studio.api import create_app
 from studio.cli.common import CliError, geometry_of
-from studio.robot_control import TWIN, RobotControl
+from studio.robot.control import TWIN, RobotControl
 from studio.service import Studio
 from studio.sites import SitePolicy
 

@@ -6,7 +6,7 @@ import functools
 
 import pytest
 
-from studio import robot_control
+from studio.robot import control as robot_control
 from studio.robot.firmware import FirmwareConfig
 from studio.robot.twin import Twin, TwinConfig
 from tests.studio.patience import PATIENT_WATCHDOG_TICKS

@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, settings
 from schemathesis.checks import not_a_server_error
 
 from studio.api import create_app
-from studio.robot_control import RobotControl
+from studio.robot.control import RobotControl
 from studio.service import Studio
 from studio.sites import SitePolicy
 from tests.studio.api.conftest import library_copy

@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from studio.api import create_app
-from studio.robot_control import RobotControl
+from studio.robot.control import RobotControl
 from studio.service import Studio
 from tests.studio.api.conftest import library_copy, serve
 from tests.studio.patience import HANG_S, PATIENT_LINK_TIMEOUT_S

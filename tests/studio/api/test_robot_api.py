@@ -13,7 +13,7 @@ import pytest
 
 from studio.api import create_app
 from studio.motion_file import save_motion
-from studio.robot_control import RobotControl
+from studio.robot.control import RobotControl
 from studio.service import Studio
 from tests.studio.api.conftest import LIBRARY, Served, library_copy, serve
 from tests.studio.patience import HANG_S, PATIENT_LINK_TIMEOUT_S, nodding

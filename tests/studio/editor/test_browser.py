@@ -193,7 +193,7 @@ def test_a_motion_pushed_to_the_twin_shows_it_playing(
     browser: Browser, studio: Studio, patient_twin: None
 ) -> None:
     from studio.editor_robot import EditorRobot
-    from studio.robot_control import TWIN, RobotControl
+    from studio.robot.control import TWIN, RobotControl
 
     # Not a lost-link test nor a watchdog test: a patient link and twin survive chromium
     # rendering on the other core.

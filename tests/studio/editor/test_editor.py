@@ -293,7 +293,7 @@ def test_the_library_names_are_listed(client: HeadlessClient, name: str) -> None
 
 def test_a_motion_played_on_the_twin_shows_it_playing(studio: Studio, patient_twin: None) -> None:
     from studio.editor_robot import EditorRobot
-    from studio.robot_control import TWIN, RobotControl
+    from studio.robot.control import TWIN, RobotControl
 
     # Neither a lost-link nor a watchdog test: patient ones survive a loaded machine.
     robot = RobotControl(studio, TWIN, link_timeout_s=PATIENT_LINK_TIMEOUT_S)

@@ -6,7 +6,7 @@ edited since its review, or never approved, never reaches the robot; it keeps th
 in one summary that both the landing page and the editor show.
 
 The link's IO thread and the twin's 500 Hz loop run in a spawned child process
-(`studio.robot_process`), so that web clients busy on this process's GIL cannot starve them
+(`studio.robot.process`), so that web clients busy on this process's GIL cannot starve them
 into an aborted motion. Commands go to the child over a pipe; a reader thread here keeps the
 latest `Snapshot` it sends after each telemetry frame and hands the frames to subscribers, so
 `summary` only formats what is cached, and subscribers (the editor) run here, not beside the
@@ -43,10 +43,10 @@ from studio.robot.errors import (
     RobotFaultError,
 )
 from studio.robot.link import LINK_TIMEOUT_S, TelemetrySample, available_ports
+from studio.robot.process import NO_ROBOT, STOP_WAIT_S, TWIN, ChildConfig, Snapshot, run_child
 from studio.robot.protocol import CONTROL_RATE_HZ
 from studio.robot.stream import Outcome, Phase
 from studio.robot.twin import Twin, TwinConfig
-from studio.robot_process import NO_ROBOT, STOP_WAIT_S, TWIN, ChildConfig, Snapshot, run_child
 from studio.service import Studio
 
 __all__ = ["STOP_WAIT_S", "TWIN", "PlayRefusedError", "RobotControl", "format_summary"]
@@ -388,7 +388,7 @@ def _light_main() -> Iterator[None]:
 
     Spawn's child imports the parent's ``__main__`` (the ``ixi-studio`` script: FastAPI,
     uvicorn, click; or pytest) unless its spec is named ``__main__``, which spawn skips. The
-    child's target lives in `studio.robot_process`, so it needs nothing from there."""
+    child's target lives in `studio.robot.process`, so it needs nothing from there."""
     main = sys.modules["__main__"]
     missing = object()
     saved = main.__dict__.get("__spec__", missing)

@@ -1,6 +1,6 @@
 """The robot's own process: the link and the embedded twin, apart from the web server's GIL.
 
-`studio.robot_control.RobotControl` spawns `run_child` once and talks to it over two pipes:
+`studio.robot.control.RobotControl` spawns `run_child` once and talks to it over two pipes:
 commands go in on one (request, reply: a `Snapshot`, or an error as its class name and
 message), and a `Snapshot` after each telemetry frame comes back on the other. The link's IO
 thread and the twin's 500 Hz loop then share their interpreter with nothing but this module's

@@ -27,13 +27,13 @@ import pytest
 from studio.api import create_app
 from studio.api.robot import MAX_TELEMETRY_STREAMS
 from studio.motion_file import save_motion
+from studio.robot.control import TWIN, RobotControl, format_summary
 from studio.robot.errors import RobotError
 from studio.robot.firmware import FirmwareConfig
 from studio.robot.messages import ErrorCode, State
+from studio.robot.process import Snapshot
 from studio.robot.telemetry import TelemetrySample
 from studio.robot.twin import Twin, TwinConfig
-from studio.robot_control import TWIN, RobotControl, format_summary
-from studio.robot_process import Snapshot
 from studio.service import Studio
 from tests.studio.api.conftest import LIBRARY, serve
 from tests.studio.patience import (
