@@ -5,7 +5,7 @@ from engine.errors import GeometryError, IxiError, KinematicsError
 from engine.geometry import Geometry
 from engine.kinematics import FKResult, IKResult, angles_for_joints, forward, inverse, jacobian
 from engine.motion import Interpolation, Motion, Samples
-from engine.motion_errors import MotionError
+from engine.motion_rules import MotionError
 from engine.retime import Retime, retime
 from engine.review import Review, feasibility, review
 from engine.workspace import Check, Finding, Test, check, explain

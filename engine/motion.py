@@ -21,7 +21,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.interpolate import CubicSpline
 
-from engine.motion_errors import (
+from engine.motion_rules import (
     KEYFRAME_FIELDS,
     LOOP_TOLERANCE,
     MAX_DURATION_S,
@@ -63,7 +63,7 @@ __all__ = [
     "Shape",
     "check_name",
 ]
-"""The limits and rules live in `engine.motion_errors`; this module re-exports the public ones
+"""The limits and rules live in `engine.motion_rules`; this module re-exports the public ones
 so that `engine.motion` is the one place to import a motion's names from."""
 
 FloatArray = npt.NDArray[np.float64]

@@ -25,7 +25,7 @@ from engine.motion import (
     Motion,
     MotionError,
 )
-from engine.motion_errors import check_keyframe_count, json_type, show_value
+from engine.motion_rules import check_keyframe_count, json_type, show_value
 from studio.atomic import write_atomic
 from studio.json_text import JsonTextError, parse_json
 

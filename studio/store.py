@@ -27,7 +27,7 @@ from pathlib import Path
 
 from engine.errors import IxiError
 from engine.motion import Motion, MotionError
-from engine.motion_errors import check_name as check_motion_name
+from engine.motion_rules import check_name as check_motion_name
 from studio.atomic import write_atomic
 from studio.motion_file import MotionFileError, load_motion, motion_file_text
 

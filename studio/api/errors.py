@@ -17,7 +17,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
 from engine.errors import IxiError
-from engine.motion_errors import json_type
+from engine.motion_rules import json_type
 from studio.store import MotionNotFoundError, NameCollisionError, StoreConflictError
 
 ERRORS_SHOWN = 10
