@@ -22,6 +22,7 @@ from scipy import optimize, signal
 from engine import control_kernel
 from engine.errors import IxiError
 from engine.geometry import N_WHEELS
+from engine.motion import CONTROL_RATE_HZ
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -34,11 +35,13 @@ _MARGIN_LOW_HZ = 1e-3
 _MARGIN_POINTS = 20_001
 """Log-spaced points of the margins' grid: about 3,700 a decade up to 250 Hz."""
 
-PLANTS: tuple[str, ...] = ("integrating", "identified")
+DEFAULT_PLANT = "integrating"
+"""The plant model of every review unless one asks for another (docs/control.md says why)."""
+PLANTS: tuple[str, ...] = (DEFAULT_PLANT, "identified")
 """The plant models `plant` knows; the first is the default for reviews."""
 
-RATE_HZ = 500.0
-"""Control rate of the thesis (§6.1) and of the motions."""
+RATE_HZ = CONTROL_RATE_HZ
+"""Control rate of the thesis (§6.1): the motions' sample rate, defined in `engine.motion`."""
 DUTY_LIMIT_PCT = 50.0
 """Largest PWM duty the piezo drive takes (thesis §6.2); the controller saturates there."""
 ENCODER_STEP_RAD = 0.005
@@ -181,7 +184,7 @@ def controller(rate_hz: float = RATE_HZ) -> signal.TransferFunction:
     return continuous_controller().to_discrete(dt_s, method="bilinear")
 
 
-def plant(name: str = "integrating", roll_off_hz: float = ROLL_OFF_HZ) -> Plant:
+def plant(name: str = DEFAULT_PLANT, roll_off_hz: float = ROLL_OFF_HZ) -> Plant:
     """The continuous plant model `name` ("integrating" or "identified") and its feedforward.
 
     `roll_off_hz` moves the roll-off pole, to study its effect on the margins; `simulate`
@@ -194,7 +197,7 @@ def plant(name: str = "integrating", roll_off_hz: float = ROLL_OFF_HZ) -> Plant:
 
 
 def feedforward(
-    plant: str | Plant = "integrating", rate_hz: float = RATE_HZ
+    plant: str | Plant = DEFAULT_PLANT, rate_hz: float = RATE_HZ
 ) -> signal.TransferFunction:
     """F(z): the plant's feedforward model by Tustin at `rate_hz`; (7.4) for "identified"."""
     model = _as_plant(plant)
@@ -203,7 +206,7 @@ def feedforward(
 
 
 def margins(
-    plant: str | Plant = "integrating",
+    plant: str | Plant = DEFAULT_PLANT,
     rate_hz: float = RATE_HZ,
     gain: float = 1.0,
     continuous: bool = False,
@@ -251,7 +254,7 @@ def margins(
 
 def simulate(
     references: object,
-    plant: str = "integrating",
+    plant: str = DEFAULT_PLANT,
     feedforward: bool = True,
     timestamping: bool = False,
     gain_spread: object = None,
@@ -374,7 +377,7 @@ class WheelLoop:
     def __init__(
         self,
         first_references: object,
-        plant: str = "integrating",
+        plant: str = DEFAULT_PLANT,
         feedforward: bool = True,
         timestamping: bool = False,
         gain_spread: object = None,

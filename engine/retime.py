@@ -53,7 +53,7 @@ def retime(
     motion: Motion,
     first: Review | None = None,
     geometry: Geometry | None = None,
-    plant: str = "integrating",
+    plant: str = control.DEFAULT_PLANT,
     timestamping: bool = False,
 ) -> Retime:
     """Stretch the segments that saturate a wheel, make one noisy, ask more than the motor's

@@ -230,7 +230,7 @@ def feasibility(
 def review(
     motion: Motion,
     geometry: Geometry | None = None,
-    plant: str = "integrating",
+    plant: str = control.DEFAULT_PLANT,
     timestamping: bool = False,
     rate_hz: float = CONTROL_RATE_HZ,
     dead_band_pct: float = 0.0,

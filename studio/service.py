@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
+from engine.control import DEFAULT_PLANT
 from engine.geometry import Geometry
 from engine.motion import Motion
 from engine.retime import Retime, retime
@@ -59,7 +60,7 @@ class Studio:
         self,
         library: Path,
         geometry: Geometry | None = None,
-        plant: str = "integrating",
+        plant: str = DEFAULT_PLANT,
         timestamping: bool = False,
     ) -> None:
         self.store = MotionStore(library)

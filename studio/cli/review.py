@@ -9,6 +9,7 @@ from typing import Any
 import click
 
 from engine import IxiError
+from engine.control import DEFAULT_PLANT, PLANTS
 from engine.retime import retime
 from engine.review import Review, review
 from studio.cli.common import emit_json, geometry_of
@@ -38,8 +39,8 @@ EXIT_INVALID = 2
 )
 @click.option(
     "--plant",
-    type=click.Choice(["integrating", "identified"]),
-    default="integrating",
+    type=click.Choice(PLANTS),
+    default=DEFAULT_PLANT,
     show_default=True,
     help="The wheels' plant model of the simulation (docs/control.md).",
 )

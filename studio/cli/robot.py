@@ -15,6 +15,7 @@ import click
 import numpy as np
 
 from engine import inverse
+from engine.control import DEFAULT_PLANT, PLANTS
 from engine.review import review
 from studio.cli.common import CliError, emit_json, geometry_of
 from studio.motion_file import load_motion
@@ -89,8 +90,8 @@ POLL_S = 0.05
 )
 @click.option(
     "--plant",
-    type=click.Choice(["integrating", "identified"]),
-    default="integrating",
+    type=click.Choice(PLANTS),
+    default=DEFAULT_PLANT,
     show_default=True,
     help="The wheels' plant model (docs/control.md).",
 )

@@ -10,6 +10,7 @@ from typing import Any
 import click
 import uvicorn
 
+from engine.control import DEFAULT_PLANT, PLANTS
 from studio.api import create_app
 from studio.cli.common import CliError, geometry_of
 from studio.robot.control import TWIN, RobotControl
@@ -99,7 +100,7 @@ def _loopback(host: str) -> bool:
     help="Serve requests whose Host is NAME too (repeatable): loopback names and the bound "
     "address always are; any other name gets 403, against DNS rebinding.",
 )
-@click.option("--plant", type=click.Choice(["integrating", "identified"]), default="integrating",
+@click.option("--plant", type=click.Choice(PLANTS), default=DEFAULT_PLANT,
               show_default=True, help="The plant model of the reviews.")  # fmt: skip
 @click.option("--open", "open_browser", is_flag=True, help="Open the landing page in a browser.")
 @click.pass_context

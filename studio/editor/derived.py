@@ -10,7 +10,7 @@ import numpy as np
 import numpy.typing as npt
 
 from engine.geometry import Geometry
-from engine.motion import Motion
+from engine.motion import CONTROL_RATE_HZ, Motion
 from engine.review import LOW_MARGIN_MM, Review, feasibility
 from engine.workspace import Check
 
@@ -41,7 +41,9 @@ class Derived:
 
     def at(self, t_s: float) -> int:
         """The index of the sample nearest ``t_s``."""
-        return int(np.clip(np.searchsorted(self.t_s, t_s - 0.5 / 500.0), 0, len(self.t_s) - 1))
+        return int(
+            np.clip(np.searchsorted(self.t_s, t_s - 0.5 / CONTROL_RATE_HZ), 0, len(self.t_s) - 1)
+        )
 
 
 def classes_of_check(result: Check) -> UInt8Array:

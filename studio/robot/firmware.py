@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from engine.control import LoopStep, WheelLoop, quantize
+from engine.control import DEFAULT_PLANT, LoopStep, WheelLoop, quantize
 from engine.geometry import N_WHEELS
 from studio.robot.messages import (
     DUTY_UNIT_PCT,
@@ -54,7 +54,7 @@ class FirmwareConfig:
     capacity_setpoints: int = 512
     """Queue length: 1.02 s of setpoints, 6 KB of int16 on the MBED's 64 KB of RAM."""
     firmware_id: str = "ixi-twin/1"
-    plant: str = "integrating"
+    plant: str = DEFAULT_PLANT
     """The plant model the twin's wheels follow (`engine.control.PLANTS`)."""
     timestamping: bool = False
     """Feed back the chapter-8 time-stamped estimate instead of the raw count."""

@@ -18,6 +18,7 @@ import numpy as np
 import numpy.typing as npt
 from cobs import cobs
 
+from engine.motion import CONTROL_RATE_HZ as MOTION_RATE_HZ
 from studio.robot.errors import ProtocolError
 from studio.robot.messages import (
     FIRMWARE_ID_BYTES,
@@ -46,8 +47,9 @@ BITS_PER_BYTE = 10
 """8N1 framing on the UART: a start bit, eight data bits, a stop bit."""
 WIRE_BYTES_PER_S = BAUD_RATE // BITS_PER_BYTE
 """92,160 bytes/s in each direction at 921,600 baud."""
-CONTROL_RATE_HZ = 500
-"""The controller's loop rate (thesis §6.1): one setpoint is executed every 2 ms."""
+CONTROL_RATE_HZ = int(MOTION_RATE_HZ)
+"""The controller's loop rate (thesis §6.1), the motions' sample rate as an integer: one
+setpoint is executed every 2 ms."""
 TELEMETRY_DIVIDER = 5
 """The robot sends telemetry every 5th control sample: 100 Hz."""
 BATCH_SETPOINTS = 10
