@@ -17,7 +17,11 @@ from collections.abc import Callable, Iterator
 import numpy as np
 
 from engine.motion import Interpolation, Motion
+from studio.robot.control import TWIN, RobotControl
+from studio.robot.firmware import FirmwareConfig
 from studio.robot.protocol import CONTROL_RATE_HZ
+from studio.robot.twin import TwinConfig
+from studio.service import Studio
 
 HANG_S = 120.0
 """The longest a test waits for a state before it calls it a hang."""
@@ -30,6 +34,17 @@ PATIENT_WATCHDOG_TICKS = PATIENT_WATCHDOG_MS * CONTROL_RATE_HZ // 1000
 
 NOD_OUT = np.array([0.5, 0.0, 1.0, 0.08, 0.0, 0.05])
 """The far pose of a gentle nod (mm, rad): approved with no warning at 1.2 s a nod."""
+PATIENT_TWIN = TwinConfig(firmware=FirmwareConfig(watchdog_ticks=PATIENT_WATCHDOG_TICKS))
+"""The embedded twin of the tests that are not about its watchdog: a process starved past
+100 ms by a loaded machine would otherwise make it stop and hold mid-motion."""
+
+
+def patient_robot(studio: Studio, url: str = TWIN) -> RobotControl:
+    """The service's robot on ``url`` for a test about neither the link timeout nor the
+    watchdog: both patient, so that a loaded machine does not fail it."""
+    return RobotControl(
+        studio, url, link_timeout_s=PATIENT_LINK_TIMEOUT_S, twin_config=PATIENT_TWIN
+    )
 
 
 def nodding(nods: int = 20, period_s: float = 1.5, name: str = "nodding") -> Motion:

@@ -21,12 +21,12 @@ from studio.robot.control import RobotControl
 from studio.service import Studio
 from studio.sites import SitePolicy
 from tests.studio.api.conftest import library_copy
-from tests.studio.patience import PATIENT_LINK_TIMEOUT_S
+from tests.studio.patience import patient_robot
 
 _LIBRARY = tempfile.TemporaryDirectory(prefix="ixi-schema-library-")
 _STUDIO = Studio(library_copy(Path(_LIBRARY.name)))
 # Not a lost-link test: a link starved on a loaded machine must not turn the robot routes 503.
-_ROBOT = RobotControl(_STUDIO, "twin", link_timeout_s=PATIENT_LINK_TIMEOUT_S)
+_ROBOT = patient_robot(_STUDIO)
 # schemathesis's ASGI client calls itself "testserver": a Host the studio serves only when
 # told to, as `ixi-studio serve --allow-host` does.
 APP = create_app(_STUDIO, robot=_ROBOT, sites=SitePolicy.for_bind("127.0.0.1", ["testserver"]))

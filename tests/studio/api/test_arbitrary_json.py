@@ -13,10 +13,9 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from studio.api import create_app
-from studio.robot.control import RobotControl
 from studio.service import Studio
 from tests.studio.api.conftest import library_copy, serve
-from tests.studio.patience import HANG_S, PATIENT_LINK_TIMEOUT_S
+from tests.studio.patience import HANG_S, patient_robot
 
 ROUTES = (
     ("PUT", "/api/motions/nod-yes"),
@@ -59,7 +58,7 @@ past the first check."""
 def served_robot(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, Studio]]:
     library = library_copy(tmp_path_factory.mktemp("arbitrary") / "library")
     studio = Studio(library)
-    robot = RobotControl(studio, "twin", link_timeout_s=PATIENT_LINK_TIMEOUT_S)
+    robot = patient_robot(studio)
     with serve(create_app(studio, robot=robot)) as url:
         yield url, studio
 

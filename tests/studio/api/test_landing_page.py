@@ -10,10 +10,9 @@ import pytest
 from studio.api import create_app
 from studio.chromium import CHROMIUM, CHROMIUM_ARGS
 from studio.motion_file import save_motion
-from studio.robot.control import RobotControl
 from studio.service import Studio
 from tests.studio.api.conftest import library_copy, serve
-from tests.studio.patience import HANG_S, PATIENT_LINK_TIMEOUT_S, nodding
+from tests.studio.patience import HANG_S, nodding, patient_robot
 
 TIMEOUT_MS = round(1000 * HANG_S)
 """Every wait's bound: a hang, not a pace (chromium renders in software)."""
@@ -25,14 +24,14 @@ pytestmark = [
 
 
 @pytest.fixture
-def page_url(tmp_path: Path, patient_twin: None) -> Iterator[str]:
+def page_url(tmp_path: Path) -> Iterator[str]:
     library = library_copy(tmp_path / "library")
     # 30 s of nods: still running when a page that renders slowly shows it running.
     save_motion(nodding(), library / "nodding.json")
     studio = Studio(library)
     # Not a lost-link test nor a watchdog test: a patient link and twin survive chromium
     # rendering on the other core.
-    robot = RobotControl(studio, "twin", link_timeout_s=PATIENT_LINK_TIMEOUT_S)
+    robot = patient_robot(studio)
     with serve(create_app(studio, robot=robot)) as url:
         yield url
 

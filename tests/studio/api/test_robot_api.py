@@ -13,22 +13,21 @@ import pytest
 
 from studio.api import create_app
 from studio.motion_file import save_motion
-from studio.robot.control import RobotControl
 from studio.service import Studio
 from tests.studio.api.conftest import LIBRARY, Served, library_copy, serve
-from tests.studio.patience import HANG_S, PATIENT_LINK_TIMEOUT_S, nodding
+from tests.studio.patience import HANG_S, nodding, patient_robot
 
 LONG = "nodding"
 """A 30 s motion for the tests that stop one while it plays: a late check cannot outrun it."""
 
 
 @pytest.fixture
-def robot_served(tmp_path: Path, patient_twin: None) -> Iterator[Served]:
+def robot_served(tmp_path: Path) -> Iterator[Served]:
     """The API on the embedded twin; neither its link timeout nor its watchdog is tested here."""
     library = library_copy(tmp_path / "library")
     save_motion(nodding(name=LONG), library / f"{LONG}.json")
     studio = Studio(library)
-    robot = RobotControl(studio, "twin", link_timeout_s=PATIENT_LINK_TIMEOUT_S)
+    robot = patient_robot(studio)
     app = create_app(studio, robot=robot)
     with serve(app) as url:
         yield Served(url, studio, app)

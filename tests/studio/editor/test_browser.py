@@ -24,7 +24,7 @@ from studio.editor.session import Session
 from studio.editor.tab import GIZMO_SCALE_MM, Tab
 from studio.service import Studio
 from tests.studio.editor.conftest import free_port
-from tests.studio.patience import HANG_S, PATIENT_LINK_TIMEOUT_S, nodding, until
+from tests.studio.patience import HANG_S, nodding, patient_robot, until
 
 TIMEOUT_MS = round(1000 * HANG_S)
 """Every wait's bound: a hang, not a pace (software WebGL on a loaded two-core machine)."""
@@ -189,15 +189,12 @@ def test_a_second_tab_sees_an_edit_made_in_the_first(
         second.close()
 
 
-def test_a_motion_pushed_to_the_twin_shows_it_playing(
-    browser: Browser, studio: Studio, patient_twin: None
-) -> None:
+def test_a_motion_pushed_to_the_twin_shows_it_playing(browser: Browser, studio: Studio) -> None:
     from studio.editor_robot import EditorRobot
-    from studio.robot.control import TWIN, RobotControl
 
     # Not a lost-link test nor a watchdog test: a patient link and twin survive chromium
     # rendering on the other core.
-    robot = RobotControl(studio, TWIN, link_timeout_s=PATIENT_LINK_TIMEOUT_S)
+    robot = patient_robot(studio)
     robot.start()
     # 15 s of nods: still playing when a page that renders slowly shows what plays.
     studio.save("nodding", nodding(10), origin="test")

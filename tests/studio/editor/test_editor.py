@@ -15,7 +15,7 @@ from studio.editor.headless import HeadlessClient, State
 from studio.editor.path import PALETTE
 from studio.service import Studio
 from tests.studio.editor.conftest import connected, free_port
-from tests.studio.patience import PATIENT_LINK_TIMEOUT_S, nodding, until
+from tests.studio.patience import nodding, patient_robot, until
 
 RED = PALETTE[2]
 ROBOT_PARTS = (
@@ -291,12 +291,11 @@ def test_the_library_names_are_listed(client: HeadlessClient, name: str) -> None
     assert name in options and "xy-circle" in options
 
 
-def test_a_motion_played_on_the_twin_shows_it_playing(studio: Studio, patient_twin: None) -> None:
+def test_a_motion_played_on_the_twin_shows_it_playing(studio: Studio) -> None:
     from studio.editor_robot import EditorRobot
-    from studio.robot.control import TWIN, RobotControl
 
     # Neither a lost-link nor a watchdog test: patient ones survive a loaded machine.
-    robot = RobotControl(studio, TWIN, link_timeout_s=PATIENT_LINK_TIMEOUT_S)
+    robot = patient_robot(studio)
     robot.start()
     # 15 s of nods: still playing, and moving, when a lagging client gets round to its checks.
     studio.save("nodding", nodding(10), origin="test")
