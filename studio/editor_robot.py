@@ -9,14 +9,14 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
-from typing import Any
 
 from studio.editor.robot_panel import Activity, Connection, RobotEvent, RobotState, Telemetry
 from studio.listeners import Listeners
-from studio.robot.control import TWIN, RobotControl
+from studio.robot.control import TWIN, RobotControl, RobotStatus
 from studio.robot.link import TelemetrySample
 from studio.robot.messages import State
 from studio.robot.protocol import CONTROL_RATE_HZ
+from studio.robot.stream import Outcome
 
 TELEMETRY_EVERY = 2
 """Forward one telemetry sample in this many (the link's 100 Hz becomes the editor's 50 Hz)."""
@@ -34,7 +34,7 @@ class EditorRobot:
         robot.subscribe(self._telemetry)
 
     def state(self) -> RobotState:
-        return _state_of(self.robot.summary())
+        return _state_of(self.robot.status())
 
     def ports(self) -> list[str]:
         return [TWIN, *(p["device"] for p in RobotControl.ports())]
@@ -63,21 +63,20 @@ class EditorRobot:
     def _telemetry(self, sample: TelemetrySample) -> None:
         """From `RobotControl`'s reader thread (not the link's: that runs in the robot's
         process): the state when it changed, and every other sample while a motion plays, with
-        its time within the motion. One summary a sample serves both."""
+        its time within the motion. One status a sample serves both."""
         self._count += 1
-        summary = self.robot.summary()
-        self._announce(summary)
+        status = self.robot.status()
+        self._announce(status)
         if sample.state is not State.RUNNING or self._count % TELEMETRY_EVERY:
             return
-        run = summary["run"]
+        run = status.run
         if run is None or sample.executed_seq is None:
             return
-        approach = int(run.get("approach_setpoints", 0))
-        t_s = max(0, sample.executed_seq - approach) / CONTROL_RATE_HZ
-        self._emit(Telemetry(motion=run["motion"], t_s=t_s, angles_rad=sample.measured_rad))
+        t_s = max(0, sample.executed_seq - run.approach_setpoints) / CONTROL_RATE_HZ
+        self._emit(Telemetry(motion=run.motion, t_s=t_s, angles_rad=sample.measured_rad))
 
-    def _announce(self, summary: dict[str, Any] | None = None) -> None:
-        state = _state_of(self.robot.summary() if summary is None else summary)
+    def _announce(self, status: RobotStatus | None = None) -> None:
+        state = _state_of(self.robot.status() if status is None else status)
         with self._lock:
             changed, self._last = state != self._last, state
         if changed:
@@ -87,24 +86,32 @@ class EditorRobot:
         self._listeners.emit(event)
 
 
-def _state_of(summary: dict[str, Any]) -> RobotState:
-    """The panel's state from `RobotControl.summary`."""
-    connection: Connection = "connected" if summary["connected"] else "disconnected"
-    if not summary["connected"] and summary["error"]:
+def _state_of(status: RobotStatus) -> RobotState:
+    """The panel's state from the robot's `RobotStatus`."""
+    connection: Connection = "connected" if status.connected else "disconnected"
+    if not status.connected and status.error:
         connection = "lost"
-    run = summary["run"] or {}
-    state = summary["state"]
+    run = status.run
+    outcome = None if run is None else run.outcome
     activity: Activity = "idle"
-    if state in ("loading", "running"):
+    if status.state in (State.LOADING, State.RUNNING):
         activity = "playing"
-    elif run.get("outcome") in ("stopped", "estopped", "fault"):
-        activity = run["outcome"]
-    elif state == "estopped":
+    elif outcome in _ENDINGS:
+        activity = _ENDINGS[outcome]
+    elif status.state is State.ESTOPPED:
         activity = "estopped"
     return RobotState(
         connection=connection,
-        port=summary["url"] or "",
+        port=status.url or "",
         activity=activity,
-        motion=run.get("motion", "") or "",
-        message=summary["error"] or run.get("error") or "",
+        motion="" if run is None else run.motion,
+        message=status.error or (run.error if run is not None else None) or "",
     )
+
+
+_ENDINGS: dict[Outcome | None, Activity] = {
+    Outcome.STOPPED: "stopped",
+    Outcome.ESTOPPED: "estopped",
+    Outcome.FAULT: "fault",
+}
+"""The runs' endings the panel shows as its activity."""

@@ -44,12 +44,12 @@ from studio.robot.errors import (
 )
 from studio.robot.link import LINK_TIMEOUT_S, TelemetrySample, available_ports
 from studio.robot.process import NO_ROBOT, STOP_WAIT_S, TWIN, ChildConfig, Snapshot, run_child
-from studio.robot.protocol import CONTROL_RATE_HZ
+from studio.robot.status import RobotStatus, status_of
 from studio.robot.stream import Outcome, Phase
 from studio.robot.twin import Twin, TwinConfig
 from studio.service import Studio
 
-__all__ = ["STOP_WAIT_S", "TWIN", "PlayRefusedError", "RobotControl", "format_summary"]
+__all__ = ["STOP_WAIT_S", "TWIN", "PlayRefusedError", "RobotControl", "RobotStatus"]
 
 _log = logging.getLogger(__name__)
 
@@ -58,8 +58,6 @@ COMMAND_TIMEOUT_S = 30.0
 starved two-core machine has stalled processes for 3 s): past it the process is ended."""
 CLOSE_WAIT_S = STOP_WAIT_S + 10.0
 """How long `close` waits for the process to stop the robot and end, before terminating it."""
-FRESH_S = 0.5
-"""Telemetry older than this says nothing about the robot's state now."""
 
 _ERRORS: dict[str, type[RobotError]] = {
     cls.__name__: cls
@@ -208,11 +206,15 @@ class RobotControl:
 
     # --- state -----------------------------------------------------------------------------
 
-    def summary(self) -> dict[str, Any]:
-        """Connection, state, the run in progress and the latest telemetry, as JSON values."""
+    def status(self) -> RobotStatus:
+        """Connection, state, the run in progress and the latest telemetry, typed."""
         with self._lock:
             snapshot, error = self._snapshot, self._error
-        return format_summary(snapshot, error, time.monotonic())
+        return status_of(snapshot, error, time.monotonic())
+
+    def summary(self) -> dict[str, Any]:
+        """`status` as JSON values: what the API answers."""
+        return self.status().to_json()
 
     def subscribe(self, callback: Callable[[TelemetrySample], None]) -> Callable[[], None]:
         """Call ``callback`` with each telemetry frame (on this side's reader thread)."""
@@ -416,52 +418,3 @@ def _sigint_ignored() -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
-
-
-def format_summary(snapshot: Snapshot | None, error: str | None, now: float) -> dict[str, Any]:
-    """The summary of ``snapshot`` at ``now``: when not connected the state is "disconnected",
-    never what the last telemetry said (a robot unplugged mid-run is not "running")."""
-    connected = snapshot is not None and snapshot.connected
-    sample = snapshot.sample if snapshot is not None else None
-    if snapshot is not None and snapshot.lost:
-        error = snapshot.lost
-    # `received_s` is the robot process's time.monotonic(): the same system-wide clock.
-    fresh = connected and sample is not None and now - sample.received_s < FRESH_S
-    if fresh and sample is not None:
-        state = sample.state.name.lower()
-    else:
-        state = "unknown" if connected else "disconnected"
-    run = None if snapshot is None else _run_of(snapshot)
-    return {
-        "connected": connected,
-        "url": None if snapshot is None else snapshot.url,
-        "port": None if snapshot is None else snapshot.port,
-        "firmware": snapshot.firmware if connected and snapshot is not None else None,
-        "state": state,
-        "error": error,
-        "motion": run["motion"] if run and run["outcome"] is None else None,
-        "run": run,
-        "buffer_ms": 1e3 * sample.buffer_level / CONTROL_RATE_HZ if fresh and sample else None,
-        "measured_rad": None if sample is None else [float(v) for v in sample.measured_rad],
-        "duty_pct": None if sample is None else [float(v) for v in sample.duty_pct],
-        "saturated": None if sample is None else [bool(v) for v in sample.saturated],
-    }  # fmt: skip
-
-
-def _run_of(snapshot: Snapshot) -> dict[str, Any] | None:
-    status = snapshot.run
-    if status is None:
-        return None
-    return {
-        "motion": status.motion,
-        "phase": str(status.phase),
-        "progress": status.progress,
-        "outcome": None if status.outcome is None else str(status.outcome),
-        "error": status.error,
-        "sent": status.sent,
-        "executed": status.executed,
-        "total": status.total,
-        "approach_setpoints": status.approach_setpoints,
-        "retransmits": status.retransmits,
-        "underruns": status.underruns,
-    }

@@ -27,11 +27,12 @@ import pytest
 from studio.api import create_app
 from studio.api.robot import MAX_TELEMETRY_STREAMS
 from studio.motion_file import save_motion
-from studio.robot.control import TWIN, RobotControl, format_summary
+from studio.robot.control import TWIN, RobotControl
 from studio.robot.errors import RobotError
 from studio.robot.firmware import FirmwareConfig
 from studio.robot.messages import ErrorCode, State
 from studio.robot.process import Snapshot
+from studio.robot.status import status_of
 from studio.robot.telemetry import TelemetrySample
 from studio.robot.twin import Twin, TwinConfig
 from studio.service import Studio
@@ -185,10 +186,10 @@ def test_a_lost_link_never_shows_a_telemetry_state(studio: Studio) -> None:
 def test_the_summary_formats_a_stale_snapshot_as_disconnected() -> None:
     sample = _sample()
     snapshot = Snapshot(7, True, TWIN, "socket://127.0.0.1:1", "fw", None, sample, None)
-    assert format_summary(snapshot, None, sample.received_s)["state"] == "running"
-    assert format_summary(snapshot, None, sample.received_s + 5)["state"] == "unknown"
+    assert status_of(snapshot, None, sample.received_s).to_json()["state"] == "running"
+    assert status_of(snapshot, None, sample.received_s + 5).to_json()["state"] == "unknown"
     lost = Snapshot(8, False, TWIN, "socket://127.0.0.1:1", None, "gone", sample, None)
-    summary = format_summary(lost, None, sample.received_s)
+    summary = status_of(lost, None, sample.received_s).to_json()
     assert summary["state"] == "disconnected" and summary["error"] == "gone"
     assert summary["firmware"] is None and summary["buffer_ms"] is None
 
