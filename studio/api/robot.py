@@ -8,7 +8,7 @@ import itertools
 import json
 import logging
 from collections.abc import AsyncIterator, Callable
-from typing import Annotated, Any
+from typing import Annotated
 
 from fastapi import APIRouter, Depends, HTTPException, Query, Request
 from fastapi.responses import StreamingResponse
@@ -17,6 +17,7 @@ from starlette.types import Receive, Scope, Send
 
 from studio.api.deps import MaybeRobotDep, RobotDep, get_robot, linked
 from studio.api.json_route import JSONRoute
+from studio.api.robot_models import Port, RobotSummary
 from studio.robot.control import RobotControl
 from studio.robot.errors import (
     HandshakeError,
@@ -70,58 +71,58 @@ def _http(exc: RobotError) -> HTTPException:
 
 
 @router.get("")
-def robot_state(robot: RobotDep) -> dict[str, Any]:
+def robot_state(robot: RobotDep) -> RobotSummary:
     """Connection, state, the run in progress and the latest telemetry."""
-    return robot.summary()
+    return RobotSummary.model_validate(robot.summary())
 
 
 @router.get("/ports", dependencies=[Depends(get_robot)])  # 503 without a link, like the rest
-def ports() -> list[dict[str, str]]:
+def ports() -> list[Port]:
     """The serial ports this machine lists."""
-    return RobotControl.ports()
+    return [Port.model_validate(port) for port in RobotControl.ports()]
 
 
 @router.post("/connect", responses={409: {}, 422: {}, 504: {"description": "No answer."}})
-def connect(body: ConnectRequest, robot: MaybeRobotDep) -> dict[str, Any]:
+def connect(body: ConnectRequest, robot: MaybeRobotDep) -> RobotSummary:
     try:
-        return linked(robot).connect(body.url)
+        return RobotSummary.model_validate(linked(robot).connect(body.url))
     except RobotError as exc:
         raise _http(exc) from None
 
 
 @router.post("/disconnect")
-def disconnect(robot: RobotDep) -> dict[str, Any]:
+def disconnect(robot: RobotDep) -> RobotSummary:
     robot.disconnect()
-    return robot.summary()
+    return RobotSummary.model_validate(robot.summary())
 
 
 @router.post("/play", responses={404: {}, 409: {"description": "Not approved, changed, busy."}})
-def play(body: PlayRequest, robot: MaybeRobotDep) -> dict[str, Any]:
+def play(body: PlayRequest, robot: MaybeRobotDep) -> RobotSummary:
     """Play a library motion: only the approved version named by its hash."""
     try:
-        return linked(robot).play(body.name, body.sha256)
+        return RobotSummary.model_validate(linked(robot).play(body.name, body.sha256))
     except RobotError as exc:
         raise _http(exc) from None
 
 
 @router.post("/stop", responses={409: {"description": "No robot connected."}})
-def stop(robot: RobotDep) -> dict[str, Any]:
+def stop(robot: RobotDep) -> RobotSummary:
     """Stop smoothly: the robot is at rest within 200 ms."""
     try:
         robot.stop()
     except RobotError as exc:
         raise _http(exc) from None
-    return robot.summary()
+    return RobotSummary.model_validate(robot.summary())
 
 
 @router.post("/estop", responses={409: {"description": "No robot connected."}})
-def estop(robot: RobotDep) -> dict[str, Any]:
+def estop(robot: RobotDep) -> RobotSummary:
     """E-stop: the robot holds where it is, now."""
     try:
         robot.estop()
     except RobotError as exc:
         raise _http(exc) from None
-    return robot.summary()
+    return RobotSummary.model_validate(robot.summary())
 
 
 @router.get(
