@@ -98,6 +98,11 @@ class Check:
     """(N, 6) the wheel angles of the exact IK, rad, NaN where unreachable or out of range (as
     `engine.kinematics.inverse`), when asked for with ``check(..., with_angles=True)``."""
 
+    def failed_tests(self, i: int) -> tuple[Test, ...]:
+        """The tests pose ``i`` fails, in `Test` order (empty where it is feasible)."""
+        failed = Test(int(self.failed[i]))
+        return tuple(test for test in Test if test in failed)
+
 
 def check(geometry: Geometry, poses: FloatArray, with_angles: bool = False) -> Check:
     """Run the six tests on poses (N, 6) [x, y, z mm, roll, pitch, yaw rad].

@@ -18,7 +18,7 @@ import argparse
 
 import numpy as np
 
-from engine import Geometry, Test, check, explain
+from engine import Geometry, check, explain
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -40,8 +40,7 @@ def main(argv: list[str] | None = None) -> int:
     if result.feasible[0]:
         print(f"feasible: every test passes, {margin_mm:.3f} mm from the nearest limit")
         return 0
-    failed = Test(int(result.failed[0]))
-    names = ", ".join(test.name or "" for test in Test if test in failed)
+    names = ", ".join(test.name or "" for test in result.failed_tests(0))
     print(f"infeasible: fails {names}, {-margin_mm:.3f} mm past the nearest limit")
     for finding in explain(geometry, pose):
         print(f"  {finding.test.name}: {finding.text}")

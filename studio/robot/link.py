@@ -65,6 +65,8 @@ from studio.robot.telemetry import LinkCounters, TelemetrySample
 __all__ = [
     "LINK_TIMEOUT_S",
     "LinkCounters",
+    "Outcome",
+    "PlayResult",
     "Playback",
     "PortInfo",
     "RobotLink",

@@ -48,6 +48,16 @@ def test_home_is_feasible_with_room_in_every_test(geometry: Geometry) -> None:
     assert home.margin[0] == pytest.approx(home.margins[0, 2], rel=1e-12)  # the covering binds
 
 
+def test_failed_tests_name_the_bits_of_each_pose(geometry: Geometry) -> None:
+    poses = np.array([[0.0] * 6, [9.0, 0, 0, 0, 0, 0], [9.0, 0, -30.0, 0, 0, 0]])
+    result = check(geometry, poses)
+    assert result.failed_tests(0) == ()
+    assert result.failed_tests(1) == (Test.TUBES,)
+    several = result.failed_tests(2)
+    assert len(several) > 1 and list(several) == sorted(several)
+    assert Test(sum(several)) == Test(int(result.failed[2]))
+
+
 @pytest.mark.parametrize("axis", ["x", "y"])
 def test_ring_travels_8_mm_each_way_in_x_and_y_stopped_by_the_tubes(
     geometry: Geometry, axis: str
