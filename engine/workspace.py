@@ -171,7 +171,8 @@ class Finding:
 
 
 def explain(geometry: Geometry, pose: FloatArray) -> tuple[Finding, ...]:
-    """Every part that fails its test at ``pose`` (6,), the worst first; empty if feasible."""
+    """Every part that fails its test at ``pose``, (6,) or one row (1, 6) as `check` takes, the
+    worst first; empty if feasible."""
     pose = checked_rows("pose", np.asarray(pose, dtype=np.float64).reshape(1, -1))
     values = workspace_kernel.detail(kernel_geometry(geometry), pose)[0]
     s, length = geometry.supports, float(geometry.link_lengths.mean())
