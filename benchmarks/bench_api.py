@@ -201,14 +201,19 @@ def main() -> None:
     print(f"IXI Motion Studio API under load: {args.clients} clients for {args.seconds:.0f} s, "
           f"list + review, one uvicorn process")  # fmt: skip
     print(f"  load average before {load_before[0]:.2f}, after {load_after[0]:.2f}")
-    print(f"  {figures['requests']:,} requests, {figures['requests_per_s']:.0f}/s, "
+    _print_requests(figures, "requests")
+    _print_hostile(mix, args)
+    write_json(report, args.json)
+
+
+def _print_requests(figures: dict[str, Any], what: str) -> None:
+    """The clients' request count, rate, errors and latencies, one line a kind."""
+    print(f"  {figures['requests']:,} {what}, {figures['requests_per_s']:.0f}/s, "
           f"errors {figures['errors']} {figures['error_kinds'] or ''}")  # fmt: skip
     for kind in ("all", "list", "review"):
         p = figures[kind]
         print(f"  {kind:<7} p50 {p['p50_ms']:7.1f} ms   p99 {p['p99_ms']:7.1f} ms   "
               f"max {p['max_ms']:7.1f} ms")  # fmt: skip
-    _print_hostile(mix, args)
-    write_json(report, args.json)
 
 
 def _print_hostile(mix: dict[str, Any], args: argparse.Namespace) -> None:
@@ -217,12 +222,7 @@ def _print_hostile(mix: dict[str, Any], args: argparse.Namespace) -> None:
           f"{mix['seconds']:.0f} s:")  # fmt: skip
     print(f"  plays of dance completed {mix['plays_completed']} of {mix['plays']}"
           + "".join(f"\n    {p['outcome']}: {p['error']}" for p in mix["aborted"]))  # fmt: skip
-    print(f"  {mix['requests']:,} normal requests, {mix['requests_per_s']:.0f}/s, errors "
-          f"{mix['errors']} {mix['error_kinds'] or ''}")  # fmt: skip
-    for kind in ("all", "list", "review"):
-        p = mix[kind]
-        print(f"  {kind:<7} p50 {p['p50_ms']:7.1f} ms   p99 {p['p99_ms']:7.1f} ms   "
-              f"max {p['max_ms']:7.1f} ms")  # fmt: skip
+    _print_requests(mix, "normal requests")
     print(f"  streams held {mix['streams_held']}, refused {mix['streams_refused']}, "
           f"{mix['stream_events_per_s']:.1f} events/s each (median)")  # fmt: skip
     p = mix["invalid"]

@@ -118,7 +118,7 @@ class BearerToken:
         if scope["type"] not in ("http", "websocket"):
             await self.app(scope, receive, send)
             return
-        header = dict(scope.get("headers", [])).get(b"authorization", b"")
+        header = (_header(scope, b"authorization") or "").encode("latin-1")
         given = header[7:] if header[:7].lower() == b"bearer " else b""
         if not given:
             for pair in scope.get("query_string", b"").split(b"&"):

@@ -165,6 +165,7 @@ async def motion_body(request: Request) -> Motion:
 
 
 def _motion_of(data: Any) -> Motion:
+    # Not `parse_motion`: that keeps only the first message, and the 422 lists the problems.
     return MotionModel.model_validate(data).to_motion()
 
 

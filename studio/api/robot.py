@@ -108,18 +108,19 @@ def play(body: PlayRequest, robot: MaybeRobotDep) -> RobotSummary:
 @router.post("/stop", responses={409: {"description": "No robot connected."}})
 def stop(robot: RobotDep) -> RobotSummary:
     """Stop smoothly: the robot is at rest within 200 ms."""
-    try:
-        robot.stop()
-    except RobotError as exc:
-        raise _http(exc) from None
-    return RobotSummary.model_validate(robot.summary())
+    return _then_summary(robot, robot.stop)
 
 
 @router.post("/estop", responses={409: {"description": "No robot connected."}})
 def estop(robot: RobotDep) -> RobotSummary:
     """E-stop: the robot holds where it is, now."""
+    return _then_summary(robot, robot.estop)
+
+
+def _then_summary(robot: RobotControl, command: Callable[[], None]) -> RobotSummary:
+    """Run a robot command, then answer the robot's summary; a refusal as its status."""
     try:
-        robot.estop()
+        command()
     except RobotError as exc:
         raise _http(exc) from None
     return RobotSummary.model_validate(robot.summary())

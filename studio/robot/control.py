@@ -21,11 +21,9 @@ import functools
 import logging
 import multiprocessing
 import signal
-import sys
 import threading
 import time
-from collections.abc import Callable, Iterator
-from importlib.machinery import ModuleSpec
+from collections.abc import Callable
 from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
 from typing import Any
@@ -44,6 +42,7 @@ from studio.robot.errors import (
 )
 from studio.robot.link import LINK_TIMEOUT_S, TelemetrySample, available_ports
 from studio.robot.process import NO_ROBOT, STOP_WAIT_S, TWIN, ChildConfig, Snapshot, run_child
+from studio.robot.spawn import start_quietly
 from studio.robot.status import RobotStatus, status_of
 from studio.robot.stream import Outcome, Phase
 from studio.robot.twin import Twin, TwinConfig
@@ -66,7 +65,6 @@ _ERRORS: dict[str, type[RobotError]] = {
 }  # fmt: skip
 """The errors the robot's process may answer with, by name: they come back as themselves, so
 that the API maps them to the same statuses as when the link lived in this process."""
-_SPAWN_LOCK = threading.Lock()
 
 
 class PlayRefusedError(RefusedError):
@@ -254,8 +252,7 @@ class RobotControl:
             name="ixi-robot",
             daemon=True,  # a parent that dies without `close` takes it along
         )
-        with _light_main(), _sigint_ignored():
-            process.start()
+        start_quietly(process)
         # This side's copies of the child's ends: closed, so that its death reads as EOF.
         child_commands.close()
         child_snapshots.close()
@@ -382,39 +379,3 @@ def _disconnected(snapshot: Snapshot, reason: str | None) -> Snapshot:
     return dataclasses.replace(
         snapshot, connected=False, firmware=None, lost=reason or snapshot.lost, run=run
     )
-
-
-@contextlib.contextmanager
-def _light_main() -> Iterator[None]:
-    """Spawn without importing this process's main module in the child.
-
-    Spawn's child imports the parent's ``__main__`` (the ``ixi-studio`` script: FastAPI,
-    uvicorn, click; or pytest) unless its spec is named ``__main__``, which spawn skips. The
-    child's target lives in `studio.robot.process`, so it needs nothing from there."""
-    main = sys.modules["__main__"]
-    missing = object()
-    saved = main.__dict__.get("__spec__", missing)
-    with _SPAWN_LOCK:
-        main.__spec__ = ModuleSpec("__main__", None)
-        try:
-            yield
-        finally:
-            if saved is missing:
-                del main.__spec__
-            else:
-                main.__spec__ = saved
-
-
-@contextlib.contextmanager
-def _sigint_ignored() -> Iterator[None]:
-    """Start the child with SIGINT ignored (a disposition exec keeps), so that a Ctrl-C while it
-    imports cannot kill it before it ignores SIGINT itself. Only the main thread may set
-    handlers: elsewhere (a request's thread, a test's server thread) this does nothing."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)

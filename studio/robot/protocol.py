@@ -48,8 +48,7 @@ BITS_PER_BYTE = 10
 WIRE_BYTES_PER_S = BAUD_RATE // BITS_PER_BYTE
 """92,160 bytes/s in each direction at 921,600 baud."""
 CONTROL_RATE_HZ = int(MOTION_RATE_HZ)
-"""The controller's loop rate (thesis §6.1), the motions' sample rate as an integer: one
-setpoint is executed every 2 ms."""
+"""The controller's loop rate (thesis §6.1), the motions' as an integer: a setpoint every 2 ms."""
 TELEMETRY_DIVIDER = 5
 """The robot sends telemetry every 5th control sample: 100 Hz."""
 BATCH_SETPOINTS = 10
