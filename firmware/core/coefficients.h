@@ -11,6 +11,8 @@
 
 #define IXI_ENCODER_STEP_RAD 5.e-03f
 #define IXI_DUTY_LIMIT_PCT 5.e+01f
+#define IXI_DUTY_LIMIT_WHOLE_PCT 50
+#define IXI_REFERENCE_LIMIT_Q15 1073741824
 #define IXI_TS_EVENTS 5
 #define IXI_TS_ORDER 2
 #define IXI_TS_HOVER_REVERSALS 3
@@ -21,39 +23,42 @@
 #define IXI_STOP_TICKS 50
 #define IXI_WATCHDOG_TICKS 50
 
-/* C(z), eq. (7.2): duty % per rad.
+/* C(z), eq. (7.2), of the error.
  * z-domain: num [ 797.00998595    32.700204736 -764.309781214]
- *           den [ 1.          -1.36559945   0.466215464] */
-#define IXI_CONTROLLER { 2, \
-    {{4.1796842e-01f, -2.648313e-01f, 0.0f}, {2.648313e-01f, 9.47631e-01f, 0.0f}, {0.0f, 0.0f, 0.0f}}, \
-    {3.3687763e+01f, 3.7106357e+00f, 0.0f}, \
-    {3.3687763e+01f, -3.7106357e+00f, 0.0f}, \
-    7.9701e+02f }
+ *           den [ 1.          -1.36559945   0.466215464]
+ * States in 2^-22 (bound 360.9 rad). */
+#define IXI_CONTROLLER { 2, 22, \
+    {{448790186, -284360435, 0}, {284360435, 1017511057, 0}, {0, 0, 0}}, \
+    {926002196, 101997175, 0}, 32, \
+    {565186887, -62254135, 0}, 14, \
+    684626365, 17 }
 
 /* The integrating plant's feedforward: F(z)·z/(z − 1) of r_k − r_(k−1).
  * z-domain: num [ 2.794121584e+03 -5.440701356e+03  2.659912921e+03 -3.683453542e-11]
- *           den [ 1.          -2.909337454  2.849972173 -0.940150346] */
-#define IXI_FEEDFORWARD_INTEGRATING { 3, \
-    {{9.388759e-01f, 1.7229505e-01f, -2.2195263e-02f}, {-1.7229505e-01f, 9.840945e-01f, 9.053261e-03f}, {-2.2195263e-02f, -9.053261e-03f, 9.8636705e-01f}}, \
-    {4.8905903e+01f, 1.0511416e+00f, 1.725279e+01f}, \
-    {4.8905903e+01f, -1.0511415e+00f, 1.725279e+01f}, \
-    2.7941216e+03f }
+ *           den [ 1.          -2.909337454  2.849972173 -0.940150346]
+ * States in 2^-21 (bound 561.7 rad). */
+#define IXI_FEEDFORWARD_INTEGRATING { 3, 21, \
+    {{1008110365, 185000394, -23831982}, {-185000394, 1056663413, 9720865}, {-23831982, -9720865, 1059103526}}, \
+    {672157616, 14446780, 237120535}, 32, \
+    {820504902, -17635228, 289453776}, 13, \
+    600033041, 15 }
 #define IXI_FEEDFORWARD_INTEGRATING_DIFFERENCED 1
-/* Its state at rest under a unit input, (I − A)⁻¹ B. */
-#define IXI_FEEDFORWARD_INTEGRATING_STEADY {7.868754e+01f, -1.0078936e+02f, 1.2043423e+03f}
+/* Its state at rest under a unit input, (I − A)⁻¹ B, per Q15 unit. */
+#define IXI_FEEDFORWARD_INTEGRATING_STEADY {67592082, -86577402, 1034522173}, 28
 #define IXI_PLANT_INTEGRATING 0
 
 /* The identified plant's feedforward: F(z) of r.
  * z-domain: num [ 2805.166089334 -8245.284246787  8089.6224744   -2649.398911341]
- *           den [ 1.          -2.909337454  2.849972173 -0.940150346] */
-#define IXI_FEEDFORWARD_IDENTIFIED { 3, \
-    {{9.6492344e-01f, 1.6939336e-01f, -4.114723e-03f}, {-1.6939336e-01f, 9.601821e-01f, 6.5169693e-03f}, {-4.1147247e-03f, -6.516972e-03f, 9.8423195e-01f}}, \
-    {1.5689183e+01f, 1.2834537e+01f, 1.6383957e+00f}, \
-    {-1.5689183e+01f, 1.2834537e+01f, -1.6383948e+00f}, \
-    2.805166e+03f }
+ *           den [ 1.          -2.909337454  2.849972173 -0.940150346]
+ * States in 2^-21 (bound 981.6 rad). */
+#define IXI_FEEDFORWARD_IDENTIFIED { 3, 21, \
+    {{1036078624, 181884731, -4418150}, {-181884731, 1030987660, 6997542}, {-4418152, -6997545, 1056811020}}, \
+    {862521964, 705586101, 90071752}, 34, \
+    {-1052883253, 861311164, -109950819}, 15, \
+    602404831, 15 }
 #define IXI_FEEDFORWARD_IDENTIFIED_DIFFERENCED 0
-/* Its state at rest under a unit input, (I − A)⁻¹ B. */
-#define IXI_FEEDFORWARD_IDENTIFIED_STEADY {9.637668e+01f, -7.004664e+01f, 1.0770673e+02f}
+/* Its state at rest under a unit input, (I − A)⁻¹ B, per Q15 unit. */
+#define IXI_FEEDFORWARD_IDENTIFIED_STEADY {662295495, -481356814, 740155061}, 31
 #define IXI_PLANT_IDENTIFIED 1
 
 /* The stop ramp at tick i of IXI_STOP_TICKS (τ = (i + 1) / N). */

@@ -1,12 +1,35 @@
 /* The six wheel loops (control.h): measurement, C(z) + F(z), saturation. */
 #include "control.h"
 
-#include <math.h>
-
 #include "coefficients.h"
+#include "numeric.h"
 
-/* One Q15 wire unit in rad: 50 urad / 32768. */
-#define Q15_RAD (5e-5f / (float)IXI_Q15_PER_UNIT)
+/* The count's steps in Q15 wire units. */
+#define STEP_Q15 ((int64_t)IXI_UNITS_PER_STEP * IXI_Q15_PER_UNIT)
+/* The saturation in the filters' output units (2^-32 %). */
+#define LIMIT_Q32 ((int64_t)IXI_DUTY_LIMIT_WHOLE_PCT << IXI_DUTY_BITS)
+
+/* The shifts below divide negative numbers: they must be arithmetic (gcc and clang are). */
+typedef char ixi_arithmetic_shift[((int64_t)-3 >> 1) == -2 ? 1 : -1];
+
+/* v 2^-s, to nearest (halves up); 1 <= s <= 62. */
+static int64_t scaled(int64_t v, int s)
+{
+    return (v + ((int64_t)1 << (s - 1))) >> s;
+}
+
+static int32_t clip32(int64_t v)
+{
+    return v > INT32_MAX ? INT32_MAX : (v < INT32_MIN ? INT32_MIN : (int32_t)v);
+}
+
+/* Within the wire's reach (+-2^30, +-1.6384 rad), where every reference the protocol can
+ * express lies: the bound the feedforward's states are scaled for. */
+static int32_t within_reach(int32_t r)
+{
+    return r > IXI_REFERENCE_LIMIT_Q15 ? IXI_REFERENCE_LIMIT_Q15
+                                       : (r < -IXI_REFERENCE_LIMIT_Q15 ? -IXI_REFERENCE_LIMIT_Q15 : r);
+}
 
 void ixi_loop_init(ixi_loop *loop, int plant, int feedforward, int timestamping,
                    uint32_t ticks_per_sample)
@@ -27,10 +50,10 @@ void ixi_loop_restart(ixi_loop *loop, const int32_t *counts, const int32_t *refe
     for (w = 0; w < IXI_WHEELS; ++w) {
         ixi_wheel *wheel = &loop->wheels[w];
         /* The differenced feedforward rests at 0; F of r at (I - A)^-1 B r. */
-        const float input = ff->differenced ? 0.0f : (float)reference_q15[w] * Q15_RAD;
+        const int32_t input = ff->differenced ? 0 : within_reach(reference_q15[w]);
         for (i = 0; i < IXI_MAX_ORDER; ++i) {
-            wheel->xc[i] = 0.0f;
-            wheel->xf[i] = ff->steady[i] * input;
+            wheel->xc[i] = 0;
+            wheel->xf[i] = clip32(scaled((int64_t)ff->steady[i] * input, ff->steady_shift));
         }
         wheel->count = counts[w];
         ixi_estimator_reset(&wheel->estimator);
@@ -48,21 +71,24 @@ void ixi_loop_clock(ixi_loop *loop, uint32_t now)
     loop->now32 = now;
 }
 
-/* y = C x + D u, then x = A x + B u (the engine's order of operations). */
-static float filter_step(const ixi_filter_design *d, float *x, float u)
+/* y = C x + D u (in 2^-32 %), then x = A x + B u: 64-bit products of 32-bit operands (the
+ * Cortex-M3's SMULL and SMLAL), each sum rounded once. No state can leave int32 (the design's
+ * bound); the clip is for a design that would break that promise. */
+static int64_t filter_step(const ixi_filter_design *d, int32_t *x, int32_t u)
 {
-    float next[IXI_MAX_ORDER];
-    float y = d->d * u;
+    int32_t next[IXI_MAX_ORDER];
+    int64_t y = 0;
     int i, j;
     for (i = 0; i < d->order; ++i) {
-        y += d->c[i] * x[i];
+        y += (int64_t)d->c[i] * x[i];
     }
+    y = scaled(y, d->c_shift) + scaled((int64_t)d->d * u, d->d_shift);
     for (i = 0; i < d->order; ++i) {
-        float acc = d->b[i] * u;
+        int64_t acc = 0;
         for (j = 0; j < d->order; ++j) {
-            acc += d->a[i][j] * x[j];
+            acc += (int64_t)d->a[i][j] * x[j];
         }
-        next[i] = acc;
+        next[i] = clip32(scaled(acc, 30) + scaled((int64_t)d->b[i] * u, d->b_shift));
     }
     for (i = 0; i < d->order; ++i) {
         x[i] = next[i];
@@ -76,12 +102,15 @@ static uint64_t extended(const ixi_loop *loop, uint32_t time)
     return loop->now - (uint32_t)(loop->now32 - time);
 }
 
-static float wheel_step(ixi_loop *loop, int w, const ixi_encoders *enc, int32_t reference,
-                        int32_t previous, ixi_loop_output *out)
+/* The wheel's command in 2^-32 % of duty. */
+static int64_t wheel_step(ixi_loop *loop, int w, const ixi_encoders *enc, int32_t reference,
+                          int32_t previous, ixi_loop_output *out)
 {
     ixi_wheel *wheel = &loop->wheels[w];
     const int32_t count = enc->count[w];
-    float offset = 0.0f, error, command;
+    float offset = 0.0f;
+    int32_t offset_q15 = 0;
+    int64_t command;
     if (loop->timestamping) {
         if (count != wheel->count) {
             ixi_estimator_events(&wheel->estimator, wheel->count, count,
@@ -89,19 +118,20 @@ static float wheel_step(ixi_loop *loop, int w, const ixi_encoders *enc, int32_t 
                                  extended(loop, enc->last_edge[w]), loop->samples_per_tick);
         }
         offset = ixi_estimator_offset(&wheel->estimator, loop->now, loop->samples_per_tick);
+        offset_q15 = ixi_round_even(offset * (float)STEP_Q15, -(int32_t)STEP_Q15,
+                                    (int32_t)STEP_Q15);
     }
     wheel->count = count;
     out->measured_steps[w] = (float)count + offset;
-    /* e = r - measured: the count's part exactly, in integers. */
-    error = (float)((int64_t)reference -
-                    (int64_t)count * (IXI_UNITS_PER_STEP * IXI_Q15_PER_UNIT)) * Q15_RAD -
-            offset * IXI_ENCODER_STEP_RAD;
-    command = filter_step(&ixi_controller_design, wheel->xc, error);
+    reference = within_reach(reference);
+    previous = within_reach(previous);
+    /* e = r - measured, in integers. */
+    command = filter_step(&ixi_controller_design, wheel->xc,
+                          clip32((int64_t)reference - count * STEP_Q15 - offset_q15));
     if (loop->use_feedforward) {
-        const float input = loop->feedforward->differenced
-                                ? (float)((int64_t)reference - previous) * Q15_RAD
-                                : (float)reference * Q15_RAD;
-        command += filter_step(&loop->feedforward->filter, wheel->xf, input);
+        const ixi_feedforward_design *ff = loop->feedforward;
+        command += filter_step(&ff->filter, wheel->xf,
+                               ff->differenced ? (int32_t)((int64_t)reference - previous) : reference);
     }
     return command;
 }
@@ -112,14 +142,12 @@ void ixi_loop_step(ixi_loop *loop, const ixi_encoders *encoders, const int32_t *
     int w;
     out->saturated = 0;
     for (w = 0; w < IXI_WHEELS; ++w) {
-        const float command =
-            wheel_step(loop, w, encoders, reference_q15[w], previous_q15[w], out);
-        float duty = command;
-        if (fabsf(command) > IXI_DUTY_LIMIT_PCT) {
+        int64_t duty = wheel_step(loop, w, encoders, reference_q15[w], previous_q15[w], out);
+        if (duty > LIMIT_Q32 || duty < -LIMIT_Q32) {
             out->saturated = (uint8_t)(out->saturated | (1u << w));
+            duty = duty > 0 ? LIMIT_Q32 : -LIMIT_Q32;
         }
-        duty = duty > IXI_DUTY_LIMIT_PCT ? IXI_DUTY_LIMIT_PCT : duty;
-        duty = duty < -IXI_DUTY_LIMIT_PCT ? -IXI_DUTY_LIMIT_PCT : duty;
-        out->duty_pct[w] = duty;
+        /* Within +-50 % it fits Q24 in an int32, which a float takes to its last bit. */
+        out->duty_pct[w] = (float)(int32_t)scaled(duty, IXI_DUTY_BITS - 24) * (1.0f / 16777216.0f);
     }
 }

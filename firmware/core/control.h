@@ -20,8 +20,8 @@
 #define IXI_UNITS_PER_STEP 100 /* the encoder's 0.005 rad in 50 urad */
 
 typedef struct ixi_wheel {
-    float xc[IXI_MAX_ORDER]; /* the controller's state */
-    float xf[IXI_MAX_ORDER]; /* the feedforward's state */
+    int32_t xc[IXI_MAX_ORDER]; /* the controller's state (design.h: fixed point) */
+    int32_t xf[IXI_MAX_ORDER]; /* the feedforward's state */
     int32_t count;           /* the count at the previous sample */
     ixi_estimator estimator;
 } ixi_wheel;

@@ -2,20 +2,29 @@
  * The wheel loop's discrete systems, as generated from engine.control (coefficients.h).
  *
  * Each is a SISO state-space system x' = A x + B u, y = C x + D u of order <= 3 in its
- * balanced realisation: the same transfer function the engine's kernel runs, with the
- * rounding of single precision spread evenly over its states.
+ * balanced realisation (the same transfer function the engine's kernel runs), in fixed point:
+ * the input u an int32 in Q15 wire units (1/32768 of 50 urad), each state an int32 of LSB
+ * 2^-state_bits (chosen so that no int32 input can take it past 2^31), A in Q30, B, C and D
+ * as int32 mantissas with a shift each, the output y an int64 in 2^-32 % of duty.
  */
 #ifndef IXI_DESIGN_H
 #define IXI_DESIGN_H
 
+#include <stdint.h>
+
 #define IXI_MAX_ORDER 3
+#define IXI_DUTY_BITS 32 /* y's LSB: 2^-32 % */
 
 typedef struct ixi_filter_design {
     int order;
-    float a[IXI_MAX_ORDER][IXI_MAX_ORDER];
-    float b[IXI_MAX_ORDER];
-    float c[IXI_MAX_ORDER];
-    float d;
+    int state_bits;
+    int32_t a[IXI_MAX_ORDER][IXI_MAX_ORDER]; /* Q30 */
+    int32_t b[IXI_MAX_ORDER];                /* x_i += b_i u 2^-b_shift */
+    int b_shift;
+    int32_t c[IXI_MAX_ORDER]; /* y += c_i x_i 2^-c_shift */
+    int c_shift;
+    int32_t d; /* y += d u 2^-d_shift */
+    int d_shift;
 } ixi_filter_design;
 
 /* The plant models whose feedforward the firmware carries (engine.control.PLANTS). */
@@ -23,8 +32,9 @@ enum ixi_plant { IXI_PLANT_MODEL_INTEGRATING = 0, IXI_PLANT_MODEL_IDENTIFIED = 1
 
 typedef struct ixi_feedforward_design {
     ixi_filter_design filter;
-    int differenced;            /* runs on r_k - r_(k-1) (F's zero at z = 1 made exact) */
-    float steady[IXI_MAX_ORDER]; /* state at rest under a unit input, (I - A)^-1 B */
+    int differenced;                /* runs on r_k - r_(k-1) (F's zero at z = 1 made exact) */
+    int32_t steady[IXI_MAX_ORDER]; /* state at rest under a unit input, (I - A)^-1 B ... */
+    int steady_shift;               /* ... times 2^-steady_shift, per Q15 unit */
 } ixi_feedforward_design;
 
 extern const ixi_filter_design ixi_controller_design;

@@ -120,25 +120,89 @@ def f32(value: float) -> str:
     return f"{text}f"
 
 
-def _vector(values: FloatArray, width: int) -> str:
-    padded = list(values) + [0.0] * (width - len(values))
-    return "{" + ", ".join(f32(v) for v in padded) + "}"
+UNIT_RAD = 5e-5 / 32768
+"""A Q15 wire unit in rad: every input of the loops is an int32 in these units."""
+DUTY_BITS = 32
+"""The filters' outputs are int64 in 2⁻³² % of duty."""
+STATE_HEADROOM_BITS = 31
+"""Each state's bound, as `peak_gains` or `telescoped_gains` gives it, stays below 2³¹ LSBs."""
+REFERENCE_LIMIT_UNITS = 2**30
+"""The loops clip references to ±2³⁰ Q15 units (±1.6384 rad, the wire's int16 of 50 µrad):
+every reference the protocol can express is within, and it bounds the feedforward's states."""
+ERROR_LIMIT_UNITS = 2**31
+"""The controller's input, the error, is an int32 (clipped): ±3.2768 rad."""
 
 
-def _filter(name: str, system: System, comment: str) -> str:
+def peak_gains(system: System, samples: int = 60_000) -> FloatArray:
+    """Each state's ℓ1 gain Σ|(AᵏB)ᵢ|: its largest magnitude under any input of magnitude ≤ 1."""
+    x, total = system.B.copy(), np.abs(system.B)
+    for _ in range(samples):
+        x = system.A @ x
+        total += np.abs(x)
+    assert np.max(np.abs(x)) < 1e-12, "the filter is not stable enough to bound"
+    return total
+
+
+def telescoped_gains(system: System, samples: int = 60_000) -> FloatArray:
+    """Each state's largest magnitude when the input is the difference r_k − r_(k−1) of a
+    reference |r| ≤ 1, from rest: by summation by parts x_n = B r_n + Σ (Aᵏ − Aᵏ⁻¹) B r_(n−k)
+    − Aⁿ⁻¹ B r_0, so |B| + Σ|(Aᵏ − Aᵏ⁻¹)B| + maxₖ|AᵏB| bounds it (8× below the ℓ1 gain of the
+    differences for the integrating feedforward, whose poles are near 1)."""
+    x, total, largest = system.B.copy(), np.abs(system.B), np.abs(system.B)
+    for _ in range(samples):
+        after = system.A @ x
+        total += np.abs(after - x)
+        x = after
+        largest = np.maximum(largest, np.abs(x))
+    assert np.max(np.abs(x)) < 1e-12, "the filter is not stable enough to bound"
+    return total + largest
+
+
+def mantissas(values: FloatArray) -> tuple[list[int], int]:
+    """One shared shift for `values` putting the largest mantissa in [2²⁹, 2³⁰)."""
+    largest = float(np.max(np.abs(values)))
+    shift = 29 - int(np.floor(np.log2(largest)))
+    assert 1 <= shift <= 62, (values, shift)
+    ints = [int(np.rint(v * 2.0**shift)) for v in values]
+    assert all(abs(i) < 2**30 for i in ints)
+    return ints, shift
+
+
+def whole(value: float) -> int:
+    """`value` as an int, which it must be."""
+    assert float(value).is_integer(), value
+    return int(value)
+
+
+def _ints(values: list[int], width: int) -> str:
+    return "{" + ", ".join(f"{v}" for v in values + [0] * (width - len(values))) + "}"
+
+
+def _filter(name: str, system: System, comment: str, bound: float) -> tuple[str, int]:
+    """The fixed-point system: states int32 of LSB 2⁻ᵏ (k from the states' `bound`, rad), A in
+    Q30, B, C and D each as int32 mantissas with a shared shift."""
     n = system.order
-    rows = [_vector(system.A[i], 3) for i in range(n)] + [_vector(np.zeros(0), 3)] * (3 - n)
-    b, a = signal.ss2tf(system.A, system.B[:, None], system.C[None, :], system.D)
-    return (
+    state_bits = STATE_HEADROOM_BITS - int(np.ceil(np.log2(bound)))
+    lsb = 2.0**-state_bits
+    a = [[int(np.rint(v * 2**30)) for v in row] for row in system.A]
+    assert all(abs(v) < 2**30 for row in a for v in row), "an entry of A beyond ±1"
+    b, b_shift = mantissas(system.B * UNIT_RAD / lsb)
+    c, c_shift = mantissas(system.C * lsb * 2**DUTY_BITS)
+    d, d_shift = mantissas(np.array([system.D * UNIT_RAD * 2**DUTY_BITS]))
+    rows = [_ints(a[i], 3) for i in range(n)] + [_ints([], 3)] * (3 - n)
+    num, den = signal.ss2tf(system.A, system.B[:, None], system.C[None, :], system.D)
+    text = (
         f"/* {comment}\n"
-        f" * z-domain: num {np.array2string(b[0], precision=9)}\n"
-        f" *           den {np.array2string(a, precision=9)} */\n"
-        f"#define {name} {{ {n}, \\\n"
+        f" * z-domain: num {np.array2string(num[0], precision=9)}\n"
+        f" *           den {np.array2string(den, precision=9)}\n"
+        f" * States in 2^-{state_bits} (bound {bound:.4g} rad). */\n"
+        f"#define {name} {{ {n}, {state_bits}, \\\n"
         f"    {{{', '.join(rows)}}}, \\\n"
-        f"    {_vector(system.B, 3)}, \\\n"
-        f"    {_vector(system.C, 3)}, \\\n"
-        f"    {f32(system.D)} }}\n"
+        f"    {_ints(b, 3)}, {b_shift}, \\\n"
+        f"    {_ints(c, 3)}, {c_shift}, \\\n"
+        f"    {d[0]}, {d_shift} }}\n"
     )
+    return text, state_bits
 
 
 def _ramp_tables() -> tuple[FloatArray, FloatArray]:
@@ -168,6 +232,8 @@ def header() -> str:
         "#ifndef IXI_COEFFICIENTS_H\n#define IXI_COEFFICIENTS_H\n\n",
         f"#define IXI_ENCODER_STEP_RAD {f32(control.ENCODER_STEP_RAD)}\n",
         f"#define IXI_DUTY_LIMIT_PCT {f32(control.DUTY_LIMIT_PCT)}\n",
+        f"#define IXI_DUTY_LIMIT_WHOLE_PCT {whole(control.DUTY_LIMIT_PCT)}\n",
+        f"#define IXI_REFERENCE_LIMIT_Q15 {REFERENCE_LIMIT_UNITS}\n",
         f"#define IXI_TS_EVENTS {control.TIMESTAMP_EVENTS}\n",
         f"#define IXI_TS_ORDER {control.TIMESTAMP_ORDER}\n",
         f"#define IXI_TS_HOVER_REVERSALS {est.HOVER_REVERSALS}\n",
@@ -179,17 +245,25 @@ def header() -> str:
         f"#define IXI_WATCHDOG_TICKS {WATCHDOG_TICKS}\n\n",
     ]
     ctrl, _, _ = engine_design(PLANT_NAMES[0])
-    parts.append(_filter("IXI_CONTROLLER", balanced(ctrl)[0], "C(z), eq. (7.2): duty % per rad."))
+    ctrl_bal = balanced(ctrl)[0]
+    bound = float(np.max(peak_gains(ctrl_bal))) * ERROR_LIMIT_UNITS * UNIT_RAD
+    text, _ = _filter("IXI_CONTROLLER", ctrl_bal, "C(z), eq. (7.2), of the error.", bound)
+    parts.append(text)
     for index, plant in enumerate(PLANT_NAMES):
         _, ff, differenced = engine_design(plant)
         ff_bal, T_inv = balanced(ff)
         unit = T_inv @ np.linalg.solve(np.eye(ff.order) - ff.A, ff.B)
         what = "F(z)·z/(z − 1) of r_k − r_(k−1)" if differenced else "F(z) of r"
         macro = f"IXI_FEEDFORWARD_{plant.upper()}"
-        parts.append("\n" + _filter(macro, ff_bal, f"The {plant} plant's feedforward: {what}."))
+        gains = telescoped_gains(ff_bal) if differenced else peak_gains(ff_bal)
+        bound = float(np.max(gains)) * REFERENCE_LIMIT_UNITS * UNIT_RAD
+        comment = f"The {plant} plant's feedforward: {what}."
+        text, state_bits = _filter(macro, ff_bal, comment, bound)
+        steady, steady_shift = mantissas(unit * UNIT_RAD * 2.0**state_bits)
+        parts.append("\n" + text)
         parts.append(f"#define {macro}_DIFFERENCED {int(differenced)}\n")
-        parts.append("/* Its state at rest under a unit input, (I − A)⁻¹ B. */\n")
-        parts.append(f"#define {macro}_STEADY {_vector(unit, 3)}\n")
+        parts.append("/* Its state at rest under a unit input, (I − A)⁻¹ B, per Q15 unit. */\n")
+        parts.append(f"#define {macro}_STEADY {_ints(steady, 3)}, {steady_shift}\n")
         parts.append(f"#define IXI_PLANT_{plant.upper()} {index}\n")
     travel, blend = _ramp_tables()
     parts.append("\n/* The stop ramp at tick i of IXI_STOP_TICKS (τ = (i + 1) / N). */\n")
