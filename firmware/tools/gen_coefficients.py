@@ -274,19 +274,28 @@ def header() -> str:
 
 
 _FLOAT = re.compile(r"-?\d+\.\d*(?:e[+-]\d+)?f")
+_MANTISSA = re.compile(r"(?<![\d.])-?\d{7,}(?![\d.e])")
+"""A fixed-point coefficient: an integer of seven digits or more (shifts and orders are less)."""
 
 
 def same_header(a: str, b: str) -> bool:
-    """Whether two headers agree: the same text around the float literals, and each literal
-    within two float32 units in the last place (LAPACK builds differ in the last bits)."""
-    if _FLOAT.sub("#", a) != _FLOAT.sub("#", b):
+    """Whether two headers agree: the same text around the numbers, each float literal within
+    two float32 units in the last place and each fixed-point mantissa within 4 (of ~2^30)
+    (LAPACK builds differ in the last bits)."""
+
+    def skeleton(text: str) -> str:
+        return _MANTISSA.sub("#", _FLOAT.sub("#", text))
+
+    if skeleton(a) != skeleton(b):
         return False
     x = np.array([float(v[:-1]) for v in _FLOAT.findall(a)], dtype=np.float32)
     y = np.array([float(v[:-1]) for v in _FLOAT.findall(b)], dtype=np.float32)
-    if x.shape != y.shape:
+    i = np.array([int(v) for v in _MANTISSA.findall(_FLOAT.sub("#", a))], dtype=np.int64)
+    j = np.array([int(v) for v in _MANTISSA.findall(_FLOAT.sub("#", b))], dtype=np.int64)
+    if x.shape != y.shape or i.shape != j.shape:
         return False
     ulp = np.spacing(np.maximum(np.abs(x), np.abs(y)))
-    return bool(np.all(np.abs(x - y) <= 2 * ulp))
+    return bool(np.all(np.abs(x - y) <= 2 * ulp) and np.all(np.abs(i - j) <= 4))
 
 
 def main(argv: list[str] | None = None) -> int:
