@@ -106,6 +106,15 @@ def checked_switch(name: str, value: object) -> bool:
     return bool(value)
 
 
+def checked_ticks(value: object) -> int:
+    """A capture timer's ticks a sample as an int in [0, 2³¹) (0: events timed exactly)."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise ControlError(f"capture_ticks_per_sample = {value!r}: must be an integer")
+    if not 0 <= int(value) < 2**31:
+        raise ControlError(f"capture_ticks_per_sample = {value}: must be in [0, 2**31)")
+    return int(value)
+
+
 def checked_references(references: object) -> FloatArray:
     """References as (B, M, 6) float64."""
     try:

@@ -10,38 +10,15 @@ the reasons for each.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from typing import NamedTuple, TypeVar, cast
+from typing import NamedTuple
 
-import numba
 import numpy as np
 import numpy.typing as npt
 
+from engine.control.jit import jit
+
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
-
-_F = TypeVar("_F", bound=Callable[..., object])
-_T = TypeVar("_T", bound=tuple[object, ...])
-
-
-def jit(func: _F) -> _F:
-    """numba's nopython compilation, cached on disk: the kernels of `engine.control`.
-
-    `loop_kernel.advance`, which calls into this file from another, is compiled its own way
-    (it says why).
-    """
-    # numba ships no type information; keep the Python signature visible to mypy.
-    return cast(_F, numba.njit(cache=True, nogil=True, error_model="numpy")(func))
-
-
-def plain(values: _T) -> _T:
-    """`values`, named tuples nested or not, as plain tuples, the form the kernels take.
-
-    numba's dispatcher types a plain tuple in C but a named one in Python, at about 1 µs an
-    element on every call: that would triple the cost of a `WheelLoop` step. The kernels only
-    unpack the tuples, so the names stay for Python and the documentation.
-    """
-    return cast(_T, tuple(plain(v) if isinstance(v, tuple) else v for v in values))
 
 
 @jit
@@ -236,6 +213,38 @@ def _next_event(coef: FloatArray, ch: int, direction: float, step_rad: float) ->
 
 
 @jit
+def _record(
+    c_from: float, direction: float, crossings: int, from_rad: float, to_rad: float,
+    t0_s: float, dt_s: float, step_rad: float, ticks: int, ch: int, est: EstimatorState,
+) -> tuple[int, int]:  # fmt: skip
+    """Record the newest `capacity` of a sample's `crossings` events (`on_events`); the
+    buffer's new head and stored count. With `ticks`, as the capture timer times them: its
+    first and last edge as plant.event_ticks rounds them, those between evenly spaced in whole
+    ticks, as firmware/core/estimator.c does."""
+    event_t, event_x, head, stored = est[0], est[1], est[2], est[3]
+    capacity = event_t.shape[1]
+    h, m = head[ch], stored[ch]
+    span = to_rad - from_rad
+    first = last = gaps = 0
+    if ticks > 0:
+        first = int(np.rint(ticks * ((c_from + direction * 0.5) * step_rad - from_rad) / span))
+        last_edge = (c_from + direction * (crossings - 0.5)) * step_rad
+        last, gaps = int(np.rint(ticks * (last_edge - from_rad) / span)), crossings - 1
+    for j in range(max(0, crossings - capacity), crossings):
+        edge = (c_from + direction * (j + 0.5)) * step_rad
+        if ticks > 0:
+            back = (last - first) * (crossings - 1 - j)
+            event_t[ch, h] = t0_s + dt_s * (last - (back + gaps // 2) // max(gaps, 1)) / ticks
+        else:
+            event_t[ch, h] = t0_s + dt_s * (edge - from_rad) / span
+        event_x[ch, h] = edge
+        h = h + 1 if h + 1 < capacity else 0
+        m = min(m + 1, capacity)
+    head[ch] = h
+    return h, m
+
+
+@jit
 def on_events(
     c_from: float,
     c_to: float,
@@ -245,6 +254,7 @@ def on_events(
     dt_s: float,
     step_rad: float,
     order: int,
+    ticks: int,
     ch: int,
     est: EstimatorState,
 ) -> None:
@@ -256,9 +266,11 @@ def on_events(
     wheel exactly was. A direction change discards the older events unless a smooth turn
     explains them (`TURN_RESIDUAL`). The fit has order min(`order`, events − 1); it is trusted
     up to a horizon: the event it predicts for a smooth fit, `ROUGH_HORIZON` of a step at its
-    speed for a rough one.
+    speed for a rough one. With `ticks` > 0 the events are timed as a capture timer of `ticks`
+    a sample times them (the firmware's): the first and the last edge to the nearest tick, those
+    between evenly spaced in whole ticks (rounded half up), as `firmware/core/estimator.c`.
     """
-    event_t, event_x, head, stored, track, coef, normal = est
+    event_t, event_x, _, stored, track, coef, normal = est
     direction = 1.0 if c_to > c_from else -1.0
     reversed_ = direction != track[ch, DIRECTION]
     if reversed_:
@@ -268,17 +280,8 @@ def on_events(
     track[ch, DIRECTION] = direction
     capacity = event_t.shape[1]
     crossings = int(abs(c_to - c_from))
-    h = head[ch]
-    m = stored[ch]
-    span = to_rad - from_rad
-    # Only the newest `capacity` events can survive in the buffer.
-    for j in range(max(0, crossings - capacity), crossings):
-        edge = (c_from + direction * (j + 0.5)) * step_rad
-        event_t[ch, h] = t0_s + dt_s * (edge - from_rad) / span
-        event_x[ch, h] = edge
-        h = h + 1 if h + 1 < capacity else 0
-        m = min(m + 1, capacity)
-    head[ch] = h
+    h, m = _record(c_from, direction, crossings, from_rad, to_rad, t0_s, dt_s, step_rad, ticks,
+                   ch, est)  # fmt: skip
     track[ch, T_LAST] = event_t[ch, h - 1 if h > 0 else capacity - 1]
     track[ch, EDGE] = event_x[ch, h - 1 if h > 0 else capacity - 1]
     used = min(order, m - 1)
@@ -362,10 +365,12 @@ def run_estimator(
     dt_s: float,
     step_rad: float,
     order: int,
+    ticks: int,
     est: EstimatorState,
     out: FloatArray,
 ) -> None:
-    """Time-stamp sampled true angles (M, K) offline, as the loop does, writing `out` (M, K)."""
+    """Time-stamp sampled true angles (M, K) offline, as the loop does, writing `out` (M, K);
+    `ticks` as `on_events` takes it."""
     n_samples, n_channels = angles.shape
     _, _, _, _, track, coef, _ = est
     for ch in range(n_channels):
@@ -376,7 +381,7 @@ def run_estimator(
             if c_now != count:
                 on_events(
                     count, c_now, angles[k - 1, ch], angles[k, ch], t_s - dt_s, dt_s, step_rad,
-                    order, ch, est,
+                    order, ticks, ch, est,
                 )  # fmt: skip
                 count = c_now
             out[k, ch] = estimate(t_s, c_now * step_rad, step_rad, dt_s, coef, ch, track)

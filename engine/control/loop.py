@@ -18,7 +18,7 @@ from engine.control.design import (
 )
 from engine.control.discrete import design
 from engine.control.estimator import estimator_state
-from engine.control.estimator_kernel import plain
+from engine.control.jit import plain
 from engine.control.loop_kernel import LoopOutputs, LoopSettings, LoopState, LoopSystem
 from engine.control.options import LoopOptions
 from engine.geometry import N_WHEELS
@@ -160,6 +160,7 @@ def _start(
         feedforward=options.feedforward,
         timestamping=options.timestamping,
         order=options.timestamp_order,
+        capture_ticks=options.capture_ticks_per_sample,
     )
     differenced = d.system.ff_differenced
     state = LoopState(

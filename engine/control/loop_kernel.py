@@ -18,7 +18,8 @@ import numpy as np
 import numpy.typing as npt
 
 from engine.control import estimator_kernel
-from engine.control.estimator_kernel import EstimatorState, count_of, estimate, jit, on_events
+from engine.control.estimator_kernel import EstimatorState, count_of, estimate, on_events
+from engine.control.jit import jit
 from engine.kernel_stamp import code_stamp
 
 FloatArray = npt.NDArray[np.float64]
@@ -69,6 +70,8 @@ class LoopSettings(NamedTuple):
     """Feed back the time-stamped estimate instead of the count."""
     order: int
     """Order of the time-stamping fit."""
+    capture_ticks: int
+    """The capture timer's ticks a sample (0: events timed exactly)."""
 
 
 class LoopState(NamedTuple):
@@ -154,7 +157,7 @@ def _compile(stamp: str) -> _Advance:
         ctrl_a, ctrl_b, ctrl_c, ctrl_d, ff_a, ff_b, ff_c, ff_d, ff_differenced = system[:9]
         plant_a, plant_b, plant_e, plant_f = system[9:]
         gains, dead_band, dt_s, step_rad, max_step_rad = settings[:5]
-        limit, use_ff, timestamping, order = settings[5:]
+        limit, use_ff, timestamping, order, ticks = settings[5:]
         xc, xf, xz, theta, counts, r_prev, est = state
         _, _, _, _, track, coef, _ = est
         angles, measured, duty, saturated = out
@@ -198,7 +201,9 @@ def _compile(stamp: str) -> _Advance:
                 c_next = count_of(th_next, step_rad)
                 # The fit changes only with new events; between them it is only re-evaluated.
                 if timestamping and c_next != counts[ch]:
-                    on_events(counts[ch], c_next, th, th_next, t_s, dt_s, step_rad, order, ch, est)
+                    on_events(
+                        counts[ch], c_next, th, th_next, t_s, dt_s, step_rad, order, ticks, ch, est
+                    )
                 theta[ch] = th_next
                 counts[ch] = c_next
         if n_samples > 0:

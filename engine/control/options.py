@@ -12,6 +12,7 @@ from engine.control.checks import (
     checked_dead_band,
     checked_per_wheel,
     checked_switch,
+    checked_ticks,
     per_motion,
 )
 from engine.control.design import (
@@ -54,6 +55,11 @@ class LoopOptions:
     """Encoder events the time-stamping fit uses, in [`timestamp_order` + 1, 64]."""
     timestamp_order: int = TIMESTAMP_ORDER
     """Polynomial order of the time-stamping fit, 1 or 2."""
+    capture_ticks_per_sample: int = 0
+    """How encoder events are timed: 0, exactly (the review's); N > 0, as a robot's capture
+    timer of N ticks a sample does (the IXI-Play's: `CAPTURE_TICKS_PER_SAMPLE`): a sample's
+    first and last edge rounded to the tick, those between evenly spaced in whole ticks, as the
+    firmware times them. In [0, 2³¹)."""
     dead_band_pct: npt.ArrayLike = 0.0
     """Duty below which each wheel's drive does not move it, in [0, `DUTY_LIMIT_PCT`): a
     scalar, (6,) or (B, 6) (0: none; `THESIS_DEAD_BAND_PCT` reproduces the thesis's static
@@ -70,6 +76,7 @@ class LoopOptions:
         gains = checked_per_wheel("gain_spread", spread, positive=True)
         normalise("rate_hz", checked_rate(self.rate_hz))
         check_estimator(self.timestamp_events, self.timestamp_order)
+        normalise("capture_ticks_per_sample", checked_ticks(self.capture_ticks_per_sample))
         dead_band = checked_dead_band(self.dead_band_pct, DUTY_LIMIT_PCT)
         # Copies the caller cannot change, nor anyone else: the options are a value.
         gains.setflags(write=False)

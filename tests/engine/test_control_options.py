@@ -53,6 +53,15 @@ from engine.control import (
             r"dead_band_pct\[5\] = 50.0: must be in \[0, 50\)",
         ),
         ({"dead_band_pct": np.zeros(5)}, r"dead_band_pct must have shape \(6,\) or \(B, 6\)"),
+        (
+            {"capture_ticks_per_sample": -1},
+            r"capture_ticks_per_sample = -1: must be in \[0, 2\*\*31\)",
+        ),
+        ({"capture_ticks_per_sample": 2**31}, r"capture_ticks_per_sample = 2147483648: must be in"),
+        (
+            {"capture_ticks_per_sample": 4.8e4},
+            "capture_ticks_per_sample = 48000.0: must be an integer",
+        ),
     ],
 )
 def test_a_bad_field_raises_naming_the_field_the_value_and_the_limit(

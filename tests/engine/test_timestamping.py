@@ -137,3 +137,21 @@ def test_events_are_timed_between_ticks() -> None:
     x = np.arange(300) * 0.3 * STEP + 0.1 * STEP
     est = timestamp_estimate(x[:, np.newaxis])[:, 0]
     np.testing.assert_allclose(est[50:], x[50:], atol=1e-12)
+
+
+def test_a_capture_timer_times_events_to_its_tick() -> None:
+    # A constant speed timed by a capture timer: the estimate is as good as the timer's tick,
+    # and no better; a finer timer comes as close to exact timing as it likes. (At 0.37 edges
+    # a sample the edges fall between 48,000ths of a sample; at 0.3 they would not.)
+    x = np.arange(300) * 0.37 * STEP + 0.1 * STEP
+    errors = []
+    for ticks in (48_000, 2**30):
+        est = timestamp_estimate(x[:, np.newaxis], capture_ticks_per_sample=ticks)[:, 0]
+        errors.append(np.max(np.abs(est[50:] - x[50:])))
+    assert 1e-12 < errors[0] <= 1e-4 * STEP
+    assert errors[1] <= 1e-8 * STEP
+    options = LoopOptions(timestamping=True, capture_ticks_per_sample=48_000)
+    references = sinusoid(2.0, seconds=1.0)
+    timed = simulate(references, options).angles
+    exact = simulate(references, LoopOptions(timestamping=True)).angles
+    assert 0 < np.max(np.abs(timed - exact)) < 0.2 * STEP
