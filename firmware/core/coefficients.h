@@ -9,6 +9,8 @@
 #ifndef IXI_COEFFICIENTS_H
 #define IXI_COEFFICIENTS_H
 
+#include <stdint.h>
+
 #define IXI_ENCODER_STEP_RAD 5.e-03f
 #define IXI_DUTY_LIMIT_PCT 5.e+01f
 #define IXI_DUTY_LIMIT_WHOLE_PCT 50
@@ -20,6 +22,11 @@
 #define IXI_TS_SMOOTH_RESIDUAL 5.e-03f
 #define IXI_TS_TURN_RESIDUAL 2.e-02f
 #define IXI_TS_STALE_GLIDE 5.e-01f
+/* The same in the fixed-point estimator's units: Q26 steps, Q26, Q52 steps^2. */
+#define IXI_TS_ROUGH_HORIZON_Q26 50331648
+#define IXI_TS_STALE_GLIDE_Q26 33554432
+#define IXI_TS_SMOOTH_MISSES_Q52 INT64_C(112589990684)
+#define IXI_TS_TURN_MISSES_Q52 INT64_C(1801439850948)
 #define IXI_STOP_TICKS 50
 #define IXI_WATCHDOG_TICKS 50
 

@@ -2,10 +2,10 @@
 #include "control.h"
 
 #include "coefficients.h"
-#include "numeric.h"
 
 /* The count's steps in Q15 wire units. */
 #define STEP_Q15 ((int64_t)IXI_UNITS_PER_STEP * IXI_Q15_PER_UNIT)
+typedef char ixi_step_is_25_2_17[STEP_Q15 == 25 * 131072 ? 1 : -1];
 /* The saturation in the filters' output units (2^-32 %). */
 #define LIMIT_Q32 ((int64_t)IXI_DUTY_LIMIT_WHOLE_PCT << IXI_DUTY_BITS)
 
@@ -37,7 +37,7 @@ void ixi_loop_init(ixi_loop *loop, int plant, int feedforward, int timestamping,
     loop->feedforward = &ixi_feedforward_designs[plant == IXI_PLANT_MODEL_IDENTIFIED ? 1 : 0];
     loop->use_feedforward = (uint8_t)(feedforward != 0);
     loop->timestamping = (uint8_t)(timestamping != 0);
-    loop->samples_per_tick = 1.0f / (float)ticks_per_sample;
+    loop->ticks_per_sample = ticks_per_sample;
     loop->clock_started = 0;
     loop->now32 = 0;
     loop->now = 0;
@@ -108,21 +108,20 @@ static int64_t wheel_step(ixi_loop *loop, int w, const ixi_encoders *enc, int32_
 {
     ixi_wheel *wheel = &loop->wheels[w];
     const int32_t count = enc->count[w];
-    float offset = 0.0f;
-    int32_t offset_q15 = 0;
+    int32_t offset = 0, offset_q15 = 0;
     int64_t command;
     if (loop->timestamping) {
         if (count != wheel->count) {
             ixi_estimator_events(&wheel->estimator, wheel->count, count,
                                  extended(loop, enc->first_edge[w]),
-                                 extended(loop, enc->last_edge[w]), loop->samples_per_tick);
+                                 extended(loop, enc->last_edge[w]));
         }
-        offset = ixi_estimator_offset(&wheel->estimator, loop->now, loop->samples_per_tick);
-        offset_q15 = ixi_round_even(offset * (float)STEP_Q15, -(int32_t)STEP_Q15,
-                                    (int32_t)STEP_Q15);
+        offset = ixi_estimator_offset(&wheel->estimator, loop->now, loop->ticks_per_sample);
+        /* Q26 steps to Q15 units: times 100 32768 2^-26 = 25 2^-9 */
+        offset_q15 = (int32_t)(((int64_t)offset * 25 + 256) >> 9);
     }
     wheel->count = count;
-    out->measured_steps[w] = (float)count + offset;
+    out->offset_q26[w] = offset;
     reference = within_reach(reference);
     previous = within_reach(previous);
     /* e = r - measured, in integers. */

@@ -32,14 +32,14 @@ typedef struct ixi_loop {
     uint8_t use_feedforward;
     uint8_t timestamping;
     uint8_t clock_started;
-    float samples_per_tick; /* 1 / the capture timer's ticks in a sample */
+    uint32_t ticks_per_sample; /* the capture timer's */
     uint32_t now32;         /* the timer at the last sample, as read */
     uint64_t now;           /* ... extended to 64 bits */
 } ixi_loop;
 
 typedef struct ixi_loop_output {
     float duty_pct[IXI_WHEELS];       /* after saturation */
-    float measured_steps[IXI_WHEELS]; /* what the controller saw, in encoder steps */
+    int32_t offset_q26[IXI_WHEELS]; /* what the controller saw less the count, Q26 steps */
     uint8_t saturated;                /* bit w: wheel w's command exceeded +-50 % */
 } ixi_loop_output;
 

@@ -1,9 +1,14 @@
-/* The time-stamping estimator (estimator.h): events, the least-squares fit, the estimate. */
+/* The time-stamping estimator (estimator.h) in integers: events, the least-squares fit, the
+ * estimate. */
 #include "estimator.h"
 
-#include <math.h>
+#include "fixed.h"
 
 #define CAPACITY IXI_TS_EVENTS
+#define ONE IXI_STEP_Q26
+#define HALF (IXI_STEP_Q26 / 2)
+#define HORIZON_NEVER 0xFFFFFFFFu
+#define AGE_MAX 0xFFFFFFFEu
 
 void ixi_estimator_reset(ixi_estimator *e)
 {
@@ -17,9 +22,13 @@ void ixi_estimator_reset(ixi_estimator *e)
     e->direction = 0;
     e->reversals = 0;
     e->fit = IXI_FIT_NONE;
-    e->speed = 0.0f;
-    e->horizon = 0.0f;
-    e->coef[0] = e->coef[1] = e->coef[2] = 0.0f;
+    e->speed_exp = 0;
+    e->speed_man = 0;
+    e->horizon = 0;
+    e->poly.z[0] = e->poly.z[1] = e->poly.z[2] = 0;
+    e->poly.sum = 0;
+    e->poly.shift = 0;
+    e->poly.m = 0;
 }
 
 static int newest(const ixi_estimator *e)
@@ -27,147 +36,212 @@ static int newest(const ixi_estimator *e)
     return e->head > 0 ? e->head - 1 : CAPACITY - 1;
 }
 
-/* A fit's coefficients (origin: the newest event) and its mean squared residual (steps^2;
- * INFINITY for an exact fit, which says nothing about how well it explains the events). */
+/* 2^28 / m: a multiply where a division by the event count was. */
+static const int32_t inverse_q28[CAPACITY + 1] = {0, 268435456, 134217728, 89478485, 67108864,
+                                                  53687091};
+
+static int64_t by_m(int64_t x, int m)
+{
+    return ixi_fx_mul_shift(x, inverse_q28[m], 28);
+}
+
+
+/* a + b, saturated (the fit's terms can be large where its events cluster). */
+static int64_t add(int64_t a, int64_t b)
+{
+    if (b > 0 && a > INT64_MAX - b) {
+        return INT64_MAX;
+    }
+    if (b < 0 && a < -INT64_MAX - b) {
+        return -INT64_MAX;
+    }
+    return a + b;
+}
+
+/* The fit's value at s (Q`q`, |s| < 2^(31 - q)): x(s) in Q26 steps, saturated. */
+static int64_t value(const int64_t *z, int32_t s, int q)
+{
+    return add(z[0], ixi_fx_mul_shift(add(z[1], ixi_fx_mul_shift(z[2], s, q)), s, q));
+}
+
 typedef struct fit_result {
     int ok;
-    float coef[3];
-    float mean_square;
+    ixi_fit_poly poly;
+    int64_t misses; /* the squared residuals' sum, Q52 steps^2; -1: an exact fit */
 } fit_result;
 
-/* 1 / m for the fit's event counts: a multiply where a division was. */
-static const float reciprocal[CAPACITY + 1] = {0.0f, 1.0f, 0.5f, 1.0f / 3.0f, 0.25f, 0.2f};
-
-/* A difference of timer ticks as a float: the same value as (float) of the 64-bit one,
- * through the cheaper 32-bit conversion whenever it fits (always, but for events minutes
- * apart). */
-static float ticks_float(int64_t ticks)
+/* The events' scaled times s_i (Q30) and the shift that made them: |s| < 1, max |s| >= 1/2. */
+static int scaled_times(const ixi_estimator *e, int m, int32_t *s, int32_t *x, int64_t *sum)
 {
-    return (ticks >= -0x7FFFFFFF && ticks <= 0x7FFFFFFF) ? (float)(int32_t)ticks
-                                                          : (float)ticks;
-}
-
-/* Least squares of order min(order, m - 1) through the newest `m` events (thesis eq. 8.3).
- * On times centred and scaled to [-1, 1] the normal equations are a Hankel matrix of the
- * power sums S0 = m ... S4; they are solved by LDL^T (the matrix is symmetric positive
- * definite, so the pivots are the ones partial pivoting takes: m first, then the Schur
- * complement's), each pivot checked against 1e-6 m as before. */
-static fit_result fit(const ixi_estimator *e, int m, float samples_per_tick)
-{
-    fit_result result = {0, {0.0f, 0.0f, 0.0f}, INFINITY};
-    float d[CAPACITY], x[CAPACITY];
-    float mean = 0.0f, spread = 0.0f, inv_spread, sigma;
-    float s1 = 0.0f, s2 = 0.0f, s3 = 0.0f, s4 = 0.0f, r0 = 0.0f, r1 = 0.0f, r2 = 0.0f;
-    float z0, z1, z2 = 0.0f;
-    const float inv_m = reciprocal[m > 0 && m <= CAPACITY ? m : 0];
-    const float tiny = 1e-6f * (float)m;
-    int i, k = newest(e);
+    int64_t c[CAPACITY], spread = 0;
+    int i, k = newest(e), shift;
     const uint64_t t_ref = e->event_t[k];
     const int32_t b_ref = e->event_b[k];
-    if (m < 2) {
-        return result;
-    }
+    *sum = 0;
     for (i = 0; i < m; ++i) {
-        d[i] = ticks_float((int64_t)(e->event_t[k] - t_ref)) * samples_per_tick;
-        x[i] = (float)((int64_t)e->event_b[k] - b_ref);
-        mean += d[i];
+        /* Times are at most 2^58 ticks apart (350 years at 24 MHz): m d stays in int64. */
+        const uint64_t back = t_ref - e->event_t[k];
+        c[i] = -(int64_t)(back < ((uint64_t)1 << 58) ? back : ((uint64_t)1 << 58));
+        x[i] = e->event_b[k] - b_ref;
+        *sum += c[i];
         k = k > 0 ? k - 1 : CAPACITY - 1;
     }
-    mean *= inv_m;
     for (i = 0; i < m; ++i) {
-        float a;
-        d[i] -= mean;
-        a = fabsf(d[i]);
-        spread = a > spread ? a : spread;
+        c[i] = (int64_t)m * c[i] - *sum; /* m (d_i - mean): centred, exactly */
+        spread = c[i] > spread ? c[i] : (-c[i] > spread ? -c[i] : spread);
     }
-    if (!(spread > 0.0f)) {
-        return result;
+    if (spread == 0) {
+        return -128;
     }
-    inv_spread = 1.0f / spread;
+    shift = ixi_fx_bits((uint64_t)spread) - 30;
     for (i = 0; i < m; ++i) {
-        const float s = d[i] * inv_spread, sq = s * s, xs = x[i] * s;
-        d[i] = s;
-        s1 += s;
-        s2 += sq;
-        s3 += sq * s;
-        s4 += sq * sq;
-        r0 += x[i];
-        r1 += xs;
-        r2 += xs * s;
+        s[i] = (int32_t)ixi_fx_shift(c[i], shift);
     }
-    {
-        /* L = [1; l10 1; l20 l21 1], D = diag(m, p1, p2). */
-        const float l10 = s1 * inv_m, l20 = s2 * inv_m;
-        const float p1 = s2 - l10 * s1;
-        const float y1 = r1 - l10 * r0;
-        if (!(fabsf(p1) >= tiny)) {
-            return result;
-        }
-        if (m > 2) {
-            const float inv_p1 = 1.0f / p1;
-            const float b = s3 - l20 * s1;
-            const float l21 = b * inv_p1;
-            const float p2 = (s4 - l20 * s2) - l21 * b;
-            const float y2 = (r2 - l20 * r0) - l21 * y1;
-            if (!(fabsf(p2) >= tiny)) {
-                return result;
-            }
-            z2 = y2 / p2;
-            z1 = y1 * inv_p1 - l21 * z2;
-            z0 = r0 * inv_m - l10 * z1 - l20 * z2;
-        } else {
-            z1 = y1 / p1;
-            z0 = r0 * inv_m - l10 * z1;
-        }
-    }
-    if (m > 3) {
-        float acc = 0.0f;
-        for (i = 0; i < m; ++i) {
-            float miss = x[i] - ((z2 * d[i] + z1) * d[i] + z0);
-            acc += miss * miss;
-        }
-        result.mean_square = acc * inv_m;
-    }
-    /* Back to the newest event's origin: s = (tau - mean) / spread, at tau = 0 s = sigma. */
-    sigma = -mean * inv_spread;
-    result.coef[0] = (z2 * sigma + z1) * sigma + z0;
-    result.coef[1] = (z1 + 2.0f * z2 * sigma) * inv_spread;
-    result.coef[2] = z2 * inv_spread * inv_spread;
-    result.ok = 1;
-    return result;
+    return shift;
 }
 
-/* Samples from the newest event until the fit crosses the cell's far edge, or comes back to
- * its near edge after turning: the next event it predicts; INFINITY if none. */
-static float next_event(const float *coef, float direction)
+/* Least squares of order min(2, m - 1) through the newest `m` events (thesis eq. 8.3), on
+ * the scaled times s, by Gram-Schmidt: the basis 1, q1 = s (centred: its mean is a rounding
+ * residue of 2^-30), q2 = s^2 - mean(s^2) - beta s (orthogonal to both), the coefficients
+ * the projections of x on them, then back to powers of s. Its singular test is on the squared
+ * norms of q1 and q2 (2^-40 m), a sum of squares: where the events cluster (four in one
+ * sample after a long hold) q2 is small, and this keeps its digits that the normal equations'
+ * elimination (S4 - S2^2 / m - ...) would cancel away. */
+static fit_result fit(const ixi_estimator *e, int m)
 {
-    const float c0 = direction * coef[0], c1 = direction * coef[1], c2 = direction * coef[2];
-    float best = INFINITY;
+    fit_result r;
+    int32_t s[CAPACITY], x[CAPACITY];
+    int64_t sq[CAPACITY], q2[CAPACITY];
+    int64_t s2 = 0, s3 = 0, sx = 0, xs = 0, xq2 = 0, p2 = 0, mean_sq, beta, z0, z1, z2 = 0;
+    const int64_t tiny = (int64_t)m << 20; /* 2^-40 m in Q60 */
+    int i, shift;
+    r.ok = 0;
+    r.misses = -1;
+    if (m < 2) {
+        return r;
+    }
+    shift = scaled_times(e, m, s, x, &r.poly.sum);
+    if (shift == -128) {
+        return r;
+    }
+    for (i = 0; i < m; ++i) {
+        const int64_t square = (int64_t)s[i] * s[i]; /* Q60 */
+        sq[i] = ixi_fx_shift(square, 30);             /* Q30 */
+        s2 += square;
+        s3 += sq[i] * s[i];
+        sx += x[i];
+        xs += (int64_t)x[i] * s[i];
+    }
+    if (!(s2 >= tiny)) {
+        return r;
+    }
+    /* a0 = mean x, a1 = <x, s> / <s, s> (Q26 steps) */
+    z0 = ixi_fx_shift(by_m(sx * ((int64_t)1 << 28), m), 2);
+    z1 = ixi_fx_quotient(xs, s2, 56);
+    if (m > 2) {
+        mean_sq = ixi_fx_shift(by_m(s2, m), 30);  /* Q30, < 1 */
+        beta = ixi_fx_quotient(s3, s2, 30);       /* Q30, |beta| < 1 */
+        for (i = 0; i < m; ++i) {
+            q2[i] = sq[i] - mean_sq - ixi_fx_shift(beta * s[i], 30);
+            p2 += q2[i] * q2[i];
+            xq2 += x[i] * q2[i];
+        }
+        if (!(p2 >= tiny)) {
+            return r;
+        }
+        /* x = a0 + a1 s + a2 (s^2 - mean_sq - beta s) */
+        z2 = ixi_fx_quotient(xq2, p2, 56);
+        z1 -= ixi_fx_mul_shift(z2, (int32_t)beta, 30);
+        z0 -= ixi_fx_mul_shift(z2, (int32_t)mean_sq, 30);
+    }
+    r.poly.z[0] = z0;
+    r.poly.z[1] = z1;
+    r.poly.z[2] = z2;
+    r.poly.shift = (int8_t)shift;
+    r.poly.m = (uint8_t)m;
+    r.ok = 1;
+    if (m > 3) {
+        /* Misses beyond 1/16 step fail every residual test (0.02 step RMS at most): clipped,
+         * their squares stay small. */
+        int64_t acc = 0;
+        for (i = 0; i < m; ++i) {
+            int64_t miss = add((int64_t)x[i] * ONE, -value(r.poly.z, s[i], 30));
+            miss = miss > (1 << 22) ? (1 << 22) : (miss < -(1 << 22) ? -(1 << 22) : miss);
+            acc += miss * miss;
+        }
+        r.misses = acc;
+    }
+    return r;
+}
+
+static uint64_t magnitude(int64_t v)
+{
+    return v < 0 ? (uint64_t)-v : (uint64_t)v;
+}
+
+/* A Q24 value clipped to +-128. */
+static int32_t clip_q24(int64_t v)
+{
+    return (int32_t)(v > INT32_MAX ? INT32_MAX : (v < -INT32_MAX ? -INT32_MAX : v));
+}
+
+/* s at `ticks` after the newest event, Q24 (clipped to +-128). */
+static int32_t sigma_q24(const ixi_fit_poly *p, uint32_t ticks)
+{
+    return clip_q24(ixi_fx_shift((int64_t)p->m * ticks - p->sum, p->shift + 6));
+}
+
+/* Ticks after the newest event at which s = `s_q24`; HORIZON_NEVER past 2^32. */
+static uint32_t ticks_at(const ixi_fit_poly *p, int64_t s_q24)
+{
+    /* s 2^shift = m t - sum, so t = (s 2^shift + sum) / m */
+    const int64_t scaled = ixi_fx_shift(s_q24, -(p->shift + 6)) + p->sum;
+    const int64_t t = by_m(scaled, p->m);
+    return t <= 0 ? 0 : (t >= (int64_t)HORIZON_NEVER ? HORIZON_NEVER : (uint32_t)t);
+}
+
+/* Ticks from the newest event until the fit crosses the cell's far edge, or comes back to its
+ * near edge after turning (the roots in s, then in time: s grows with time); HORIZON_NEVER if
+ * none. */
+static uint32_t next_event(const ixi_fit_poly *p, int direction)
+{
+    const int64_t s_now = sigma_q24(p, 0);
+    int64_t best = -1;
     int t, r;
     for (t = 0; t < 2; ++t) {
-        const float target = t == 0 ? 1.0f : 0.0f;
-        const float c = c0 - target;
-        const float disc = c1 * c1 - 4.0f * c2 * c;
-        float q;
-        if (disc < 0.0f) {
+        const int64_t target = t == 0 ? ONE : 0;
+        /* The roots do not change with the coefficients' common scale: below 2^30, the
+         * discriminant stays below 2^63. */
+        int64_t c2 = direction * p->z[2], c1 = direction * p->z[1];
+        int64_t c = add(direction * p->z[0], -target), disc, q;
+        const uint64_t largest = magnitude(c2) | magnitude(c1) | magnitude(c);
+        const int down = ixi_fx_bits(largest) - 30;
+        if (down > 0) {
+            c2 = ixi_fx_shift(c2, down);
+            c1 = ixi_fx_shift(c1, down);
+            c = ixi_fx_shift(c, down);
+        }
+        disc = c1 * c1 - 4 * c2 * c;
+        if (disc < 0) {
             continue;
         }
         /* The cancellation-free form: a near-linear fit keeps its one finite root. */
-        q = -0.5f * (c1 + copysignf(sqrtf(disc), c1));
+        q = -(c1 + (c1 >= 0 ? 1 : -1) * (int64_t)ixi_fx_sqrt((uint64_t)disc)) / 2;
         for (r = 0; r < 2; ++r) {
-            const float num = r == 0 ? q : c;
-            const float den = r == 0 ? c2 : q;
-            float root;
-            if (!(den < 0.0f || den > 0.0f)) {
+            const int64_t num = r == 0 ? q : c, den = r == 0 ? c2 : q;
+            int64_t root;
+            if (den == 0) {
                 continue;
             }
-            root = num / den;
-            if (root > 1e-9f && ((c1 + 2.0f * c2 * root > 0.0f) == (target > 0.0f))) {
-                best = root < best ? root : best;
+            root = den > 0 ? ixi_fx_quotient(num, den, 24) : ixi_fx_quotient(-num, -den, 24);
+            /* Crossing outwards through the far edge, or inwards through the near one. */
+            if (root > s_now &&
+                ((add(c1, 2 * ixi_fx_mul_shift(c2, clip_q24(root), 24)) > 0) == (target > 0))) {
+                best = best < 0 || root < best ? root : best;
             }
         }
     }
-    return best;
+    return best < 0 ? HORIZON_NEVER : ticks_at(p, best);
 }
 
 static void record(ixi_estimator *e, int32_t boundary, uint64_t time)
@@ -188,42 +262,65 @@ static int64_t record_crossings(ixi_estimator *e, int32_t from, int32_t to, uint
     const uint64_t span = last - first;
     int64_t j = crossings > CAPACITY ? crossings - CAPACITY : 0;
     for (; j < crossings; ++j) {
-        /* Evenly spaced from the first edge to the last, counted back from the last. */
+        /* Evenly spaced from the first edge to the last, counted back from the last: on the
+         * 32-bit divider whenever the span allows (always, within one sample). */
         const uint64_t back = (uint64_t)(crossings - 1 - j);
         const uint64_t gaps = (uint64_t)(crossings - 1);
-        const uint64_t time = gaps ? last - (span * back + gaps / 2) / gaps : last;
-        const int64_t boundary = direction > 0 ? (int64_t)from + j + 1 : (int64_t)from - j;
-        record(e, (int32_t)boundary, time);
+        uint64_t time = last;
+        if (gaps && span <= 0x3FFFFFFu && gaps < 64) {
+            time = last - ((uint32_t)(span * back) + (uint32_t)(gaps / 2)) / (uint32_t)gaps;
+        } else if (gaps) {
+            time = last - (span * back + gaps / 2) / gaps;
+        }
+        record(e, (int32_t)(direction > 0 ? (int64_t)from + j + 1 : (int64_t)from - j), time);
     }
     return crossings;
 }
 
+/* dx/ds at the newest event, Q26 steps (its sign: the fit's direction there). */
+static int64_t slope(const ixi_fit_poly *p)
+{
+    return add(p->z[1], 2 * ixi_fx_mul_shift(p->z[2], (int32_t)ixi_fx_shift(-p->sum, p->shift), 30));
+}
+
+/* The speed at the newest event, steps a tick, as speed_man 2^-speed_exp. */
+static void set_speed(ixi_estimator *e, const ixi_fit_poly *p)
+{
+    /* dx/dt = dx/ds ds/dt with ds/dt = m 2^-shift in Q30 a tick */
+    const int64_t dxds = slope(p);
+    const uint64_t speed = (magnitude(dxds) >> 3) * p->m; /* 2^-3: m dx/ds stays in 64 bits */
+    const int bits = ixi_fx_bits(speed);
+    if (bits == 0) {
+        e->speed_man = 0;
+        return;
+    }
+    /* speed 2^-(shift + 30 + 26 - 3) steps a tick, as a 32-bit mantissa */
+    e->speed_man = (uint32_t)(bits > 32 ? speed >> (bits - 32) : speed << (32 - bits));
+    e->speed_exp = (int8_t)(p->shift + 53 + 32 - bits);
+}
+
 void ixi_estimator_events(ixi_estimator *e, int32_t from, int32_t to, uint64_t first,
-                          uint64_t last, float samples_per_tick)
+                          uint64_t last)
 {
     const int direction = to > from ? 1 : -1;
     const int reversed = direction != e->direction;
     int64_t crossings;
     int m, keep;
     fit_result f;
-    if (reversed) {
-        e->reversals = (uint8_t)(e->reversals < 255 ? e->reversals + 1 : 255);
-    } else {
-        e->reversals = 0;
-    }
+    e->reversals = (uint8_t)(reversed ? (e->reversals < 255 ? e->reversals + 1 : 255) : 0);
     e->direction = (int8_t)direction;
     crossings = record_crossings(e, from, to, first, last, direction);
     m = e->stored;
-    f = fit(e, m, samples_per_tick);
+    f = fit(e, m);
     /* A fit that moves against the newest event is wrong; through a reversal, only a smooth,
      * overdetermined turn may keep the events from before it. */
-    keep = f.ok && f.coef[1] * (float)direction > 0.0f;
+    keep = f.ok && (direction > 0 ? slope(&f.poly) > 0 : slope(&f.poly) < 0);
     if (reversed) {
-        keep = keep && f.mean_square < IXI_TS_TURN_RESIDUAL * IXI_TS_TURN_RESIDUAL;
+        keep = keep && f.misses >= 0 && f.misses < IXI_TS_TURN_MISSES_Q52 * m;
     }
     if (!keep && (f.ok || reversed)) {
         m = crossings < CAPACITY ? (int)crossings : CAPACITY;
-        f = fit(e, m, samples_per_tick);
+        f = fit(e, m);
     }
     e->stored = (uint8_t)m;
     if (!f.ok) {
@@ -231,47 +328,55 @@ void ixi_estimator_events(ixi_estimator *e, int32_t from, int32_t to, uint64_t f
         e->fit = IXI_FIT_NONE;
         return;
     }
-    e->coef[0] = f.coef[0];
-    e->coef[1] = f.coef[1];
-    e->coef[2] = f.coef[2];
-    e->speed = fabsf(f.coef[1]);
-    if (f.mean_square < IXI_TS_SMOOTH_RESIDUAL * IXI_TS_SMOOTH_RESIDUAL) {
+    e->poly = f.poly;
+    set_speed(e, &f.poly);
+    if (f.misses >= 0 && f.misses < IXI_TS_SMOOTH_MISSES_Q52 * m) {
         e->fit = IXI_FIT_SMOOTH;
-        e->horizon = next_event(e->coef, (float)direction);
+        e->horizon = next_event(&e->poly, direction);
     } else {
+        /* ROUGH_HORIZON / speed ticks */
+        const int64_t h = e->speed_man ? ixi_fx_quotient(IXI_TS_ROUGH_HORIZON_Q26, e->speed_man,
+                                                         e->speed_exp - 26)
+                                       : (int64_t)HORIZON_NEVER;
         e->fit = IXI_FIT_ROUGH;
-        e->horizon = IXI_TS_ROUGH_HORIZON / (e->speed > 1e-30f ? e->speed : 1e-30f);
+        e->horizon = h >= (int64_t)HORIZON_NEVER ? HORIZON_NEVER : (uint32_t)h;
     }
 }
 
-float ixi_estimator_offset(const ixi_estimator *e, uint64_t now, float samples_per_tick)
+int32_t ixi_estimator_offset(const ixi_estimator *e, uint64_t now, uint32_t ticks_per_sample)
 {
-    const float direction = (float)e->direction;
-    float age, progress;
-    if (e->direction == 0 || e->reversals >= IXI_TS_HOVER_REVERSALS) {
-        return 0.0f; /* the count: no event yet, or the wheel hovers on an edge */
+    const int direction = e->direction;
+    uint32_t age;
+    int64_t progress;
+    if (direction == 0 || e->reversals >= IXI_TS_HOVER_REVERSALS) {
+        return 0; /* the count: no event yet, or the wheel hovers on an edge */
     }
     {
         const uint64_t ticks = now - e->event_t[newest(e)];
-        age = (ticks <= 0x7FFFFFFFu ? (float)(int32_t)ticks : (float)ticks) * samples_per_tick;
+        age = ticks < AGE_MAX ? (uint32_t)ticks : AGE_MAX;
     }
     if (e->fit == IXI_FIT_NONE) {
-        if (!(e->speed > 0.0f)) {
-            return 0.0f;
+        uint64_t travelled;
+        int shift = e->speed_exp - 26;
+        if (e->speed_man == 0) {
+            return 0;
         }
-        progress = e->speed * age;
-        progress = progress < 0.5f ? progress : 0.5f;
+        /* speed age in Q26, capped at half a step */
+        travelled = (uint64_t)e->speed_man * age;
+        progress = shift <= 0 || (travelled >> shift) >= HALF ? HALF : (int64_t)(travelled >> shift);
     } else {
-        const float tau = age < e->horizon ? age : e->horizon;
-        progress = direction * ((e->coef[2] * tau + e->coef[1]) * tau + e->coef[0]);
-        progress = progress > 0.0f ? (progress < 1.0f ? progress : 1.0f) : 0.0f;
+        const uint32_t tau = age < e->horizon ? age : e->horizon;
+        progress = direction * value(e->poly.z, sigma_q24(&e->poly, tau), 24);
+        progress = progress > 0 ? (progress < ONE ? progress : ONE) : 0;
         if (e->fit == IXI_FIT_SMOOTH && age > e->horizon) {
-            const float interval = e->horizon > 1.0f ? e->horizon : 1.0f;
-            float share = (age - e->horizon) / (IXI_TS_STALE_GLIDE * interval);
-            share = share < 1.0f ? share : 1.0f;
-            progress += share * (0.5f - progress);
+            const uint32_t interval = e->horizon > ticks_per_sample ? e->horizon : ticks_per_sample;
+            /* share = (age - horizon) / (STALE_GLIDE interval), Q26, at most 1 */
+            int64_t share = ixi_fx_quotient((int64_t)(age - e->horizon),
+                                            (int64_t)interval * IXI_TS_STALE_GLIDE_Q26, 52);
+            share = share < ONE ? share : ONE;
+            progress += ixi_fx_shift(share * (HALF - progress), 26);
         }
     }
-    progress = progress > 0.0f ? (progress < 1.0f ? progress : 1.0f) : 0.0f;
-    return direction * (progress - 0.5f);
+    progress = progress > 0 ? (progress < ONE ? progress : ONE) : 0;
+    return (int32_t)(direction * (progress - HALF));
 }

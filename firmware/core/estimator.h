@@ -2,11 +2,11 @@
  * The chapter-8 time-stamping estimator for one wheel (thesis §8.2, n = 5 events, order 2),
  * with the rules of docs/control.md ("Time stamping"): reversals, stale fits, hovering.
  *
- * Positions are in encoder steps, times in samples; an event is a count boundary crossed, at
- * the capture timer's time. Python reference: engine/control's estimator kernel (on_events,
- * estimate), which this follows rule for rule. Two differences, both numerical: the fit is
- * solved in single precision on centred and scaled times (the engine solves it in double on
- * raw ones), and times are the capture timer's ticks, extended to 64 bits.
+ * Positions are in encoder steps, times in capture-timer ticks; an event is a count boundary
+ * crossed, at the timer's time. Python reference: engine/control's estimator kernel
+ * (on_events, estimate), which this follows rule for rule, in integers (firmware/README.md,
+ * "Numerics"): the fit is solved on times centred and scaled by a power of two to [-1, 1]
+ * (sigma, Q30), its coefficients in Q26 steps, positions in Q26 steps.
  */
 #ifndef IXI_ESTIMATOR_H
 #define IXI_ESTIMATOR_H
@@ -15,7 +15,18 @@
 
 #include "coefficients.h"
 
+#define IXI_STEP_Q26 ((int32_t)1 << 26) /* one encoder step in the estimator's Q26 */
+
 enum ixi_fit { IXI_FIT_NONE = 0, IXI_FIT_ROUGH = 1, IXI_FIT_SMOOTH = 2 };
+
+/* The last fit: position x (steps from the newest event's boundary) = z0 + z1 s + z2 s^2 with
+ * s(t) = (m (t - t_newest) - sum) 2^-shift (Q30: a power-of-two scale of the centred times). */
+typedef struct ixi_fit_poly {
+    int64_t z[3];  /* Q26 steps */
+    int64_t sum;   /* the sum of the fitted events' times less the newest's, ticks (<= 0) */
+    int8_t shift;  /* s's shift (negative: a left shift) */
+    uint8_t m;     /* the events fitted */
+} ixi_fit_poly;
 
 typedef struct ixi_estimator {
     uint64_t event_t[IXI_TS_EVENTS]; /* capture times, timer ticks (64-bit) */
@@ -25,22 +36,23 @@ typedef struct ixi_estimator {
     int8_t direction;                /* of the newest event, +1 or -1; 0 before the first */
     uint8_t reversals;               /* events in a row that reversed the direction */
     uint8_t fit;                     /* enum ixi_fit */
-    float speed;                     /* steps a sample at the newest event, from the last fit */
-    float horizon;                   /* samples after the newest event the fit is trusted */
-    float coef[3];                   /* the fit: steps from the newest edge, samples from it */
+    int8_t speed_exp;                /* the speed is speed_man 2^-speed_exp steps a tick */
+    uint32_t speed_man;              /* ... at the newest event, from the last fit; 0: none */
+    uint32_t horizon;                /* ticks after the newest event the fit is trusted */
+    ixi_fit_poly poly;
 } ixi_estimator;
 
 void ixi_estimator_reset(ixi_estimator *estimator);
 
 /* The count went from `from` to `to` during the last sample: record the boundaries crossed,
  * the first at timer time `first`, the last at `last` (64-bit), in between evenly spaced
- * (the wheel moves linearly within a sample), and refit. `samples_per_tick` is 1 / the timer
- * ticks of a sample. */
+ * (the wheel moves linearly within a sample), and refit. */
 void ixi_estimator_events(ixi_estimator *estimator, int32_t from, int32_t to, uint64_t first,
-                          uint64_t last, float samples_per_tick);
+                          uint64_t last);
 
-/* The estimate at timer time `now`, as an offset from the count, in steps, in [-1/2, 1/2]. */
-float ixi_estimator_offset(const ixi_estimator *estimator, uint64_t now,
-                           float samples_per_tick);
+/* The estimate at timer time `now`, as an offset from the count, in Q26 steps, within
+ * [-1/2, 1/2] steps. */
+int32_t ixi_estimator_offset(const ixi_estimator *estimator, uint64_t now,
+                             uint32_t ticks_per_sample);
 
 #endif

@@ -24,14 +24,14 @@ int ixi_fx_bits(uint64_t x)
     return lo ? 32 - CLZ32(lo) : 0;
 }
 
-int64_t ixi_fx_shift(int64_t x, int s)
+int64_t ixi_fx_shift_wide(int64_t x, int s)
 {
     if (s > 0) {
         return s > 62 ? 0 : (x + ((int64_t)1 << (s - 1))) >> s;
     }
     if (s < 0) {
         const int bits = ixi_fx_bits(x < 0 ? (uint64_t)-x : (uint64_t)x);
-        if (bits - s > 62) {
+        if (bits - s > 63) {
             return x < 0 ? -INT64_MAX : (x > 0 ? INT64_MAX : 0);
         }
         return x * ((int64_t)1 << -s);
@@ -127,7 +127,7 @@ uint32_t ixi_fx_sqrt(uint64_t x)
     return (uint32_t)(next >> (e / 2));
 }
 
-int64_t ixi_fx_mul_shift(int64_t a, int32_t b, int s)
+int64_t ixi_fx_mul_shift_wide(int64_t a, int32_t b, int s)
 {
     const int64_t hi = (int64_t)(a >> 32) * b;      /* a's high word, signed */
     const int64_t lo = (int64_t)(uint32_t)a * b;    /* its low word, unsigned: < 2^63 */

@@ -26,4 +26,12 @@ static inline int32_t ixi_round_even(float x, int32_t lo, int32_t hi)
     return whole < lo ? lo : (whole > hi ? hi : whole);
 }
 
+/* x 2^-s rounded to nearest, halves to even (1 <= s <= 62; arithmetic shifts). */
+static inline int64_t ixi_shift_round_even(int64_t x, int s)
+{
+    const int64_t floor = x >> s;
+    const int64_t rest = x - floor * ((int64_t)1 << s), half = (int64_t)1 << (s - 1);
+    return floor + (rest > half || (rest == half && (floor & 1)) ? 1 : 0);
+}
+
 #endif

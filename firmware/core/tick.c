@@ -135,9 +135,9 @@ static void telemetry(ixi_firmware *fw)
     t->saturated = fw->loop_out.saturated;
     t->flags = 0;
     for (w = 0; w < IXI_WHEELS; ++w) {
-        const float offset = fw->loop_out.measured_steps[w] - (float)fw->counts[w];
+        const int64_t offset = (int64_t)fw->loop_out.offset_q26[w] * IXI_UNITS_PER_STEP;
         const int64_t measured = (int64_t)fw->counts[w] * IXI_UNITS_PER_STEP +
-                                 ixi_round_even(offset * (float)IXI_UNITS_PER_STEP, -100, 100);
+                                 ixi_shift_round_even(offset, 26);
         t->measured[w] = (int16_t)clip(measured, -32768, 32767);
         t->reference[w] = units_of_q15(fw->reference[w]);
         t->duty[w] = (int16_t)ixi_round_even(fw->loop_out.duty_pct[w] * 100.0f, -32768, 32767);
@@ -166,7 +166,7 @@ static void clamped(ixi_firmware *fw)
     for (w = 0; w < IXI_WHEELS; ++w) {
         fw->reference[w] = fw->counts[w] * (IXI_UNITS_PER_STEP * IXI_Q15_PER_UNIT);
         fw->loop_out.duty_pct[w] = 0.0f;
-        fw->loop_out.measured_steps[w] = (float)fw->counts[w];
+        fw->loop_out.offset_q26[w] = 0;
     }
     fw->loop_out.saturated = 0;
 }

@@ -5,6 +5,8 @@
 
 #include <string.h>
 
+#include "../core/estimator.h"
+#include "../core/fixed.h"
 #include "../core/memory_uart.h"
 
 void ixi_host_sizes(uint32_t *sizes)
@@ -53,7 +55,8 @@ void ixi_host_status_of(const void *instance, ixi_host_status *s)
     memset(s, 0, sizeof *s);
     for (w = 0; w < IXI_WHEELS; ++w) {
         s->duty_pct[w] = fw->drive.duty_pct[w];
-        s->measured_steps[w] = fw->loop_out.measured_steps[w];
+        s->measured_steps[w] =
+            (float)fw->counts[w] + (float)fw->loop_out.offset_q26[w] * (1.0f / 67108864.0f);
         s->reference_q15[w] = fw->reference[w];
         s->last_setpoint[w] = fw->last.setpoint[w];
     }
@@ -120,6 +123,47 @@ size_t ixi_host_service(void *fw, const uint8_t *rx, size_t rx_length,
     hal.set_drive = board_drive;
     ixi_service((ixi_firmware *)fw, &hal);
     return board.uart.tx_length;
+}
+
+size_t ixi_host_estimator_size(void)
+{
+    return sizeof(ixi_estimator);
+}
+
+void ixi_host_estimator_reset(void *estimator)
+{
+    ixi_estimator_reset((ixi_estimator *)estimator);
+}
+
+void ixi_host_estimator_events(void *estimator, int32_t from, int32_t to, uint64_t first,
+                               uint64_t last)
+{
+    ixi_estimator_events((ixi_estimator *)estimator, from, to, first, last);
+}
+
+int32_t ixi_host_estimator_offset(const void *estimator, uint64_t now, uint32_t ticks_per_sample)
+{
+    return ixi_estimator_offset((const ixi_estimator *)estimator, now, ticks_per_sample);
+}
+
+int64_t ixi_host_fx_quotient(int64_t num, int64_t den, int shift)
+{
+    return ixi_fx_quotient(num, den, shift);
+}
+
+uint32_t ixi_host_fx_sqrt(uint64_t x)
+{
+    return ixi_fx_sqrt(x);
+}
+
+uint32_t ixi_host_fx_div64_32(uint64_t u, uint32_t v)
+{
+    return ixi_fx_div64_32(u, v);
+}
+
+int64_t ixi_host_fx_mul_shift(int64_t a, int32_t b, int s)
+{
+    return ixi_fx_mul_shift(a, b, s);
 }
 
 uint16_t ixi_host_crc16(const uint8_t *data, size_t length)

@@ -73,6 +73,19 @@ IXI_EXPORT size_t ixi_host_cobs_encode(const uint8_t *data, size_t length, uint8
 IXI_EXPORT int ixi_host_cobs_decode(const uint8_t *data, size_t length, uint8_t *out);
 IXI_EXPORT size_t ixi_host_encode(const ixi_message *message, uint8_t *out, size_t capacity);
 /* Decode one encoded frame; returns error | refused_type << 8 (ixi_decoded). */
+/* The time-stamping estimator of one wheel alone (core/estimator.h), for its tests. */
+IXI_EXPORT size_t ixi_host_estimator_size(void);
+IXI_EXPORT void ixi_host_estimator_reset(void *estimator);
+IXI_EXPORT void ixi_host_estimator_events(void *estimator, int32_t from, int32_t to,
+                                          uint64_t first, uint64_t last);
+IXI_EXPORT int32_t ixi_host_estimator_offset(const void *estimator, uint64_t now,
+                                             uint32_t ticks_per_sample);
+/* Its integer arithmetic (core/fixed.h). */
+IXI_EXPORT int64_t ixi_host_fx_quotient(int64_t num, int64_t den, int shift);
+IXI_EXPORT uint32_t ixi_host_fx_sqrt(uint64_t x);
+IXI_EXPORT uint32_t ixi_host_fx_div64_32(uint64_t u, uint32_t v);
+IXI_EXPORT int64_t ixi_host_fx_mul_shift(int64_t a, int32_t b, int s);
+
 IXI_EXPORT uint32_t ixi_host_decode(const uint8_t *encoded, size_t length, ixi_message *message);
 
 #endif

@@ -243,10 +243,9 @@ static void estimators(ixi_loop *loop, const ixi_encoders *e)
         if (e->count[w] != wheel->count) {
             ixi_estimator_events(&wheel->estimator, wheel->count, e->count[w],
                                  loop->now - (uint32_t)(loop->now32 - e->first_edge[w]),
-                                 loop->now - (uint32_t)(loop->now32 - e->last_edge[w]),
-                                 loop->samples_per_tick);
+                                 loop->now - (uint32_t)(loop->now32 - e->last_edge[w]));
         }
-        (void)ixi_estimator_offset(&wheel->estimator, loop->now, loop->samples_per_tick);
+        (void)ixi_estimator_offset(&wheel->estimator, loop->now, loop->ticks_per_sample);
         wheel->count = e->count[w];
     }
 }

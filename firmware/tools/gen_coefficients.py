@@ -229,7 +229,7 @@ def header() -> str:
         " * transfer functions as the engine's kernel runs), the loop's constants and the stop\n"
         " * ramp's profiles, as float32. Rerun the script when engine/control changes; a test\n"
         " * checks that this file is current.\n */\n",
-        "#ifndef IXI_COEFFICIENTS_H\n#define IXI_COEFFICIENTS_H\n\n",
+        "#ifndef IXI_COEFFICIENTS_H\n#define IXI_COEFFICIENTS_H\n\n#include <stdint.h>\n\n",
         f"#define IXI_ENCODER_STEP_RAD {f32(control.ENCODER_STEP_RAD)}\n",
         f"#define IXI_DUTY_LIMIT_PCT {f32(control.DUTY_LIMIT_PCT)}\n",
         f"#define IXI_DUTY_LIMIT_WHOLE_PCT {whole(control.DUTY_LIMIT_PCT)}\n",
@@ -241,6 +241,11 @@ def header() -> str:
         f"#define IXI_TS_SMOOTH_RESIDUAL {f32(est.SMOOTH_RESIDUAL)}\n",
         f"#define IXI_TS_TURN_RESIDUAL {f32(est.TURN_RESIDUAL)}\n",
         f"#define IXI_TS_STALE_GLIDE {f32(est.STALE_GLIDE)}\n",
+        "/* The same in the fixed-point estimator's units: Q26 steps, Q26, Q52 steps^2. */\n",
+        f"#define IXI_TS_ROUGH_HORIZON_Q26 {round(est.ROUGH_HORIZON * 2**26)}\n",
+        f"#define IXI_TS_STALE_GLIDE_Q26 {round(est.STALE_GLIDE * 2**26)}\n",
+        f"#define IXI_TS_SMOOTH_MISSES_Q52 INT64_C({round(est.SMOOTH_RESIDUAL**2 * 2**52)})\n",
+        f"#define IXI_TS_TURN_MISSES_Q52 INT64_C({round(est.TURN_RESIDUAL**2 * 2**52)})\n",
         f"#define IXI_STOP_TICKS {STOP_TICKS}\n",
         f"#define IXI_WATCHDOG_TICKS {WATCHDOG_TICKS}\n\n",
     ]

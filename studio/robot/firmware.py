@@ -16,7 +16,13 @@ import numpy.typing as npt
 
 from engine.control import LoopOptions, LoopStep, WheelLoop, quantize
 from engine.geometry import N_WHEELS
-from studio.robot.firmware_config import STOP_TICKS, WATCHDOG_TICKS, FirmwareConfig, TickRecord
+from studio.robot.firmware_config import (
+    CAPTURE_TICKS_PER_SAMPLE,
+    STOP_TICKS,
+    WATCHDOG_TICKS,
+    FirmwareConfig,
+    TickRecord,
+)
 from studio.robot.messages import (
     DUTY_UNIT_PCT,
     NO_SEQUENCE,
@@ -335,6 +341,7 @@ class Firmware:
                 plant=self.config.plant,
                 timestamping=self.config.timestamping,
                 gain_spread=self.config.gain_spread,
+                capture_ticks_per_sample=CAPTURE_TICKS_PER_SAMPLE,
             ),
             initial_angles=angles,
         )

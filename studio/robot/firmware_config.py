@@ -18,6 +18,9 @@ FloatArray = npt.NDArray[np.float64]
 
 WATCHDOG_TICKS = 50
 """100 ms without a valid frame while loading or running and the robot stops by itself."""
+CAPTURE_TICKS_PER_SAMPLE = 48_000
+"""The IXI-Play's capture timer (the LPC1768's Timer 2 at 24 MHz) in a 2 ms sample: how finely
+the firmware times encoder events; both firmwares time them so (`engine.control.LoopOptions`)."""
 STOP_TICKS = 50
 """The stop ramp decelerates the references to rest in 100 ms, which leaves the loop another
 100 ms to settle within the promised 200 ms."""

@@ -2,8 +2,12 @@
 
 `Pair` drives `studio.robot.firmware.Firmware` the way `studio.robot.twin.Twin` does (frames
 split off the byte stream, each `receive`d, then `step` once a sample, telemetry sent after
-the step) and the C core through its host ABI, whose wheels are `WheelPlant`s moved by the C
-duties. Each call returns both sides' bytes, for the tests to compare.
+the step) and the C core through its host ABI. Both see the same wheels: the reference's,
+moved by its duties, whose encoders (counts and capture times) the C core reads, so that every
+difference is one of the two firmwares' rules or arithmetic, never of two plants drifting apart
+(two closed loops part for good where a wheel crosses an edge within their arithmetic's
+difference: tests/firmware/test_loop.py checks the C core's own closed loop that way). Each
+call returns both sides' bytes, for the tests to compare.
 """
 
 from __future__ import annotations
@@ -66,15 +70,18 @@ class CSide:
         now = self.k * TICKS_PER_SAMPLE
         return encoders(self.plant.counts, self.first, self.last, now)
 
-    def after_tick(self, status: Status) -> CSample:
-        """Record the sample and move the plant by its duty (or clamp it: drive off)."""
+    def after_tick(self, status: Status, wheels: FloatArray | None = None) -> CSample:
+        """Record the sample and move the plant by its duty (or clamp it: drive off); given
+        `wheels`, put the plant there instead (the wheels another firmware moved)."""
         angles = self.plant.theta.copy()
         duty = np.array(status.duty_pct[:], dtype=np.float64)
         if status.drive_offs != self.drive_offs:
             # The drive went off (an e-stop): the piezos clamp the wheels, at rest.
             self.drive_offs = status.drive_offs
             self.plant.rest()
-        if status.drive_enabled:
+        if wheels is not None:
+            self.plant.theta = np.array(wheels, dtype=np.float64)
+        elif status.drive_enabled:
             self.plant.advance(duty)
         self.first, self.last = event_ticks(angles, self.plant.theta, self.k, TICKS_PER_SAMPLE)
         self.k += 1
@@ -123,7 +130,8 @@ class Pair:
         record, telemetry = self.reference.step()
         self.records.append(record)
         self.c.firmware.tick(self.c.encoders_now())
-        self.samples.append(self.c.after_tick(self.c.firmware.status()))
+        status = self.c.firmware.status()
+        self.samples.append(self.c.after_tick(status, wheels=self.reference.angles_rad))
         return (encode(telemetry) if telemetry else b""), self.c.firmware.take()
 
 

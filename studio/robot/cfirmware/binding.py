@@ -179,6 +179,17 @@ _SIGNATURES: dict[str, tuple[list[type], type | None]] = {
     "ixi_host_cobs_decode": ([ctypes.c_char_p, _SIZE, _P], ctypes.c_int),
     "ixi_host_encode": ([ctypes.POINTER(Message), _P, _SIZE], _SIZE),
     "ixi_host_decode": ([ctypes.c_char_p, _SIZE, ctypes.POINTER(Message)], ctypes.c_uint32),
+    "ixi_host_estimator_size": ([], _SIZE),
+    "ixi_host_estimator_reset": ([_P], None),
+    "ixi_host_estimator_events": (
+        [_P, ctypes.c_int32, ctypes.c_int32, ctypes.c_uint64, ctypes.c_uint64],
+        None,
+    ),
+    "ixi_host_estimator_offset": ([_P, ctypes.c_uint64, ctypes.c_uint32], ctypes.c_int32),
+    "ixi_host_fx_quotient": ([ctypes.c_int64, ctypes.c_int64, ctypes.c_int], ctypes.c_int64),
+    "ixi_host_fx_sqrt": ([ctypes.c_uint64], ctypes.c_uint32),
+    "ixi_host_fx_div64_32": ([ctypes.c_uint64, ctypes.c_uint32], ctypes.c_uint32),
+    "ixi_host_fx_mul_shift": ([ctypes.c_int64, ctypes.c_int32, ctypes.c_int], ctypes.c_int64),
 }
 
 

@@ -18,13 +18,13 @@ from studio.robot.cfirmware.binding import (
 )
 from studio.robot.cfirmware.library import load_library
 from studio.robot.cfirmware.plant import WheelPlant, event_ticks
-from studio.robot.firmware_config import FirmwareConfig, TickRecord
+from studio.robot.firmware_config import CAPTURE_TICKS_PER_SAMPLE, FirmwareConfig, TickRecord
 from studio.robot.messages import SETPOINT_UNIT_RAD, ErrorCode, Message, State, Telemetry
 from studio.robot.protocol import DELIMITER, Received, decode_frame
 
 FloatArray = npt.NDArray[np.float64]
 
-TICKS_PER_SAMPLE = 48_000
+TICKS_PER_SAMPLE = CAPTURE_TICKS_PER_SAMPLE
 """The simulated capture timer's ticks in a 2 ms sample (the LPC1768's 24 MHz clock)."""
 Q15_RAD = SETPOINT_UNIT_RAD / 32768
 """One unit of the core's references (1/32768 of the wire's 50 µrad)."""
