@@ -46,8 +46,18 @@ debian-packages:
 		$(APT_INSTALL) $$missing || ($(SUDO) apt-get update -q && $(APT_INSTALL) $$missing); \
 	fi
 
-## studio: set up and start the studio (API, landing page, editor) on the embedded robot twin.
-studio: $(STAMP)
+## studio: set up and start the studio (API, landing page, editor) on the embedded robot twin,
+## which runs the C firmware core: gcc installed if missing, the core's host library built.
+# Of Debian's packages (DEBIAN_PACKAGES' form), only what the studio needs: gcc, for the host
+# library (firmware/build/libixi_firmware.so) that the twin loads.
+STUDIO_PACKAGES := /usr/bin/gcc:gcc
+
+.PHONY: studio-packages
+studio-packages:
+	@$(MAKE) --no-print-directory debian-packages DEBIAN_PACKAGES='$(STUDIO_PACKAGES)'
+
+studio: $(STAMP) studio-packages
+	$(MAKE) -C firmware host
 	$(BIN)/ixi-studio serve
 
 ## test: lint, format check, type check and the test suite.

@@ -92,11 +92,16 @@ async function playMotion(entry) {
   }
 }
 
+const FIRMWARES = { c: "the C firmware core", python: "the Python reference firmware" };
+
 function renderRobot(summary) {
   robot = summary;
   const state = summary ? summary.state : "none";
+  const twin = summary && summary.twin_firmware ? ` (${FIRMWARES[summary.twin_firmware]})` : "";
+  const warning = summary && summary.warning ? `; warning: ${summary.warning}` : "";
   $("robot-connection").textContent = !summary ? "no robot link"
-    : summary.connected ? summary.url : `disconnected${summary.error ? `: ${summary.error}` : ""}`;
+    : summary.connected ? `${summary.url}${twin}${warning}`
+    : `disconnected${summary.error ? `: ${summary.error}` : ""}${warning}`;
   $("robot-state").textContent = state;
   $("robot-state").dataset.state = state;
   $("robot-motion").textContent = summary && summary.motion ? summary.motion : "–";

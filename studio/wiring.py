@@ -15,6 +15,7 @@ from studio.service import Studio
 
 if TYPE_CHECKING:
     from studio.robot.control import RobotControl
+    from studio.robot.twin import FirmwareKind
 
 TableStart = Literal["build", "load", "none"]
 """What `build_studio` does about the workspace table: "build" loads it from the user cache or
@@ -29,6 +30,9 @@ class Built:
     studio: Studio
     robot: RobotControl | None
     """The robot control on the link asked for, not started yet; None without one."""
+    warning: str | None = None
+    """What it settled for that was not asked: the embedded twin on the Python reference
+    because the C core cannot run here (the robot's status says it too); None otherwise."""
 
 
 def build_studio(
@@ -38,18 +42,48 @@ def build_studio(
     *,
     table: TableStart = "build",
     robot: str | None = None,
+    firmware: FirmwareKind = "c",
+    fallback: bool = False,
 ) -> Built:
     """The studio on the motion folder ``library``, reviewing against ``geometry`` (None: the
     default profile) with the ``plant`` model; its workspace table as ``table`` says; and, when
     ``robot`` names a link ("twin", a serial device, ``socket://host:port``), the robot control
-    on it, which the app's lifespan starts and stops."""
+    on it, which the app's lifespan starts and stops. Its embedded twin runs ``firmware``.
+
+    With ``robot`` "twin" and ``firmware`` "c", the C core's library is built (if need be) and
+    loaded here first: where it cannot be, `CFirmwareError` says what failed and how to mend it,
+    unless ``fallback``, which runs the Python reference instead and says why in `Built.warning`
+    and the robot's status."""
+    warning = None
+    if robot is not None:
+        # Only when a robot is wanted: the link brings pyserial and the robot's process.
+        from studio.robot.control import TWIN
+
+        if robot == TWIN and firmware == "c":  # before anything starts: it may raise
+            firmware, warning = _c_or_fallback(fallback)
     studio = Studio(library, geometry, plant=plant)
     if table != "none":
         studio.ensure_table(build=table == "build")
-    control = None
-    if robot is not None:
-        # Only when a robot is wanted: the link brings pyserial and the robot's process.
-        from studio.robot.control import RobotControl
+    if robot is None:
+        return Built(studio, None)
+    from studio.robot.control import RobotControl
+    from studio.robot.twin import TwinConfig
 
-        control = RobotControl(studio, robot)
-    return Built(studio, control)
+    twin = TwinConfig(firmware_kind=firmware)
+    return Built(studio, RobotControl(studio, robot, twin_config=twin, warning=warning), warning)
+
+
+def _c_or_fallback(fallback: bool) -> tuple[FirmwareKind, str | None]:
+    """ "c" where the C core's library loads (built first if need be); else "python" and why,
+    with ``fallback``, or the `CFirmwareError` without."""
+    from studio.robot.cfirmware import CFirmwareError, load_library
+
+    try:
+        load_library()
+    except CFirmwareError as error:
+        if not fallback:
+            raise
+        return "python", (
+            f"the embedded twin runs the Python reference firmware, not the C core: {error}"
+        )
+    return "c", None

@@ -37,8 +37,16 @@ class RobotSummary(BaseModel):
     connected: bool
     url: str | None = Field(description='What was connected to: "twin", or the port\'s URL.')
     port: str | None = Field(description="The link's pyserial URL.")
-    firmware: str | None
+    firmware: str | None = Field(description="The robot's firmware id, while connected.")
+    twin_firmware: Literal["c", "python"] | None = Field(
+        description='The firmware the embedded twin runs while connected to it: "c" (the C core '
+        'of firmware/, the default) or "python" (the reference); null on any other link.'
+    )
     state: RobotStateName
+    warning: str | None = Field(
+        description="What the service settled for that was not asked: the twin on the Python "
+        "reference because the C core cannot be built or loaded here; null otherwise."
+    )
     error: str | None = Field(description="Why the link was lost or could not be made.")
     motion: str | None = Field(description="The motion playing now; null when none plays.")
     run: RunSummary | None

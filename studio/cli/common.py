@@ -10,6 +10,9 @@ import click
 
 from engine import Geometry
 
+REFERENCE_HINT = "or run the Python reference firmware instead: --firmware python"
+"""What a command that cannot run the C firmware core adds to the reason (`CFirmwareError`)."""
+
 
 class CliError(Exception):
     """A problem with the command line's input, reported on one line with exit status 2."""

@@ -17,8 +17,9 @@ import numpy as np
 from engine import Geometry, inverse
 from engine.control import DEFAULT_PLANT, PLANTS
 from engine.review import review
-from studio.cli.common import CliError, emit_json, geometry_of
+from studio.cli.common import REFERENCE_HINT, CliError, emit_json, geometry_of
 from studio.motion_file import load_motion
+from studio.robot.cfirmware import CFirmwareError
 from studio.robot.errors import HandshakeError, LinkLostError, NoRobotError, RefusedError
 from studio.robot.firmware import WATCHDOG_TICKS, FirmwareConfig
 from studio.robot.link import LINK_TIMEOUT_S, RobotLink
@@ -108,9 +109,9 @@ POLL_S = 0.05
     "--firmware",
     "firmware_kind",
     type=click.Choice(FIRMWARE_KINDS),
-    default="python",
+    default="c",
     show_default=True,
-    help="Run the Python reference firmware, or the C core (firmware/, built on first use).",
+    help="Run the C core (firmware/, built on first use) or the Python reference firmware.",
 )
 @click.option("--firmware-id", default="ixi-twin/1", show_default=True)
 @click.option(
@@ -163,7 +164,10 @@ def twin_command(
         seed=seed,
         log_path=log_path,
     )
-    twin = Twin(geometry, config)
+    try:
+        twin = Twin(geometry, config)
+    except CFirmwareError as error:
+        raise CliError(f"{error}; {REFERENCE_HINT}") from None
     _freeze_garbage()
     url = _listen(twin, tcp)
     click.echo(url)

@@ -9,14 +9,17 @@ from typing import Any
 
 import click
 import uvicorn
+from click.core import ParameterSource
 
 from engine.control import DEFAULT_PLANT, PLANTS
 from studio.api import create_app
-from studio.cli.common import CliError, geometry_of
+from studio.cli.common import REFERENCE_HINT, CliError, geometry_of
+from studio.robot.cfirmware import CFirmwareError
 from studio.robot.control import TWIN, RobotControl
+from studio.robot.twin import FIRMWARE_KINDS, FirmwareKind
 from studio.service import Studio
 from studio.sites import SitePolicy
-from studio.wiring import build_studio
+from studio.wiring import Built, build_studio
 
 DEFAULT_LIBRARY = Path("trajectories")
 
@@ -103,6 +106,11 @@ def _loopback(host: str) -> bool:
 )
 @click.option("--plant", type=click.Choice(PLANTS), default=DEFAULT_PLANT,
               show_default=True, help="The plant model of the reviews.")  # fmt: skip
+@click.option("--firmware", "firmware_kind", type=click.Choice(sorted(FIRMWARE_KINDS)),
+              default="c", show_default=True,
+              help="The embedded twin's firmware: the C core (firmware/, built on first use) or "
+                   "the Python reference. Left out, and the C core cannot be built or loaded, "
+                   "the twin runs the reference, with a warning.")  # fmt: skip
 @click.option("--open", "open_browser", is_flag=True, help="Open the landing page in a browser.")
 @click.pass_context
 def serve(
@@ -117,13 +125,14 @@ def serve(
     cors_origins: tuple[str, ...],
     allow_hosts: tuple[str, ...],
     plant: str,
+    firmware_kind: FirmwareKind,
     open_browser: bool,
 ) -> None:
     """Start the studio: the REST API and landing page, the 3D editor and the robot link.
 
-    With no options it starts a twin of the robot beside the link, in a process of their own, and
-    connects to it. Ctrl-C
-    or SIGTERM stops the robot first, then closes everything.
+    With no options it starts a twin of the robot, on the C firmware core, beside the link, in a
+    process of their own, and connects to it. Ctrl-C or SIGTERM stops the robot first, then
+    closes everything.
     """
     if not _loopback(host) and not token:
         raise CliError(
@@ -132,7 +141,7 @@ def serve(
         )
     # The table loads from the cache, or builds in the background (~6 s).
     link = None if robot_url.lower() == "none" else robot_url
-    built = build_studio(library, geometry_of(ctx), plant=plant, table="build", robot=link)
+    built = _built(ctx, library, plant, link, firmware_kind)
     studio, robot = built.studio, built.robot
     parts: list[Any] = [_Farewell()]
     editor = None
@@ -147,7 +156,7 @@ def serve(
     if editor is not None:
         editor.app = app
     url = f"http://{_shown(host)}:{port}"
-    click.echo(f"IXI Motion Studio, library {library.resolve()}, robot {robot_url}")
+    click.echo(f"IXI Motion Studio, library {library.resolve()}, robot {_robot_line(built)}")
     click.echo(f"  landing page  {url}/")
     click.echo(f"  API docs      {url}/docs")
     if editor is not None and not _loopback(host):
@@ -157,6 +166,34 @@ def serve(
         webbrowser.open(f"{url}/")
     config = uvicorn.Config(app, host=host, port=port, log_level="warning", lifespan="on")
     uvicorn.Server(config).run()
+
+
+def _built(
+    ctx: click.Context, library: Path, plant: str, link: str | None, firmware: FirmwareKind
+) -> Built:
+    """The studio `serve` runs. A C core asked for by ``--firmware c`` that cannot run is an
+    error; the default falls back to the Python reference, warning loudly."""
+    fallback = ctx.get_parameter_source("firmware_kind") is ParameterSource.DEFAULT
+    try:
+        built = build_studio(library, geometry_of(ctx), plant=plant, table="build", robot=link,
+                             firmware=firmware, fallback=fallback)  # fmt: skip
+    except CFirmwareError as error:
+        raise CliError(f"--firmware c: {error}; {REFERENCE_HINT}") from None
+    if built.warning is not None:
+        click.secho(f"WARNING: {built.warning}\n  (--firmware python runs the reference "
+                    "without this warning)", fg="yellow", bold=True, err=True)  # fmt: skip
+    return built
+
+
+def _robot_line(built: Built) -> str:
+    """The robot as the banner names it: the embedded twin with the firmware it runs."""
+    robot = built.robot
+    if robot is None:
+        return "none"
+    if robot.initial_url != TWIN or robot.twin_config is None:
+        return str(robot.initial_url)
+    kind = robot.twin_config.firmware_kind
+    return f"twin ({'the C firmware core' if kind == 'c' else 'the Python reference firmware'})"
 
 
 def _shown(host: str) -> str:

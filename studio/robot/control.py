@@ -93,15 +93,18 @@ class RobotControl:
         url: str | None = TWIN,
         link_timeout_s: float = LINK_TIMEOUT_S,
         twin_config: TwinConfig | None = None,
+        warning: str | None = None,
     ) -> None:
         """``link_timeout_s``: no frame from the robot for this long and the link is lost. Only
         tests that are not about a lost link lengthen it, so that a host starved by a loaded
         machine (a software-rendering browser beside it) does not fail them. ``twin_config``:
-        the embedded twin's (its watchdog, faults); None: the default twin."""
+        the embedded twin's (its firmware, watchdog, faults); None: the default twin (the C
+        core). ``warning``: what the status says the service settled for (`build_studio`'s)."""
         self.studio = studio
         self.initial_url = url
         self.link_timeout_s = link_timeout_s
         self.twin_config = twin_config
+        self.warning = warning
         self._lock = threading.Lock()
         """Guards the cached state below; never held across a command."""
         self._request_lock = threading.Lock()
@@ -208,7 +211,7 @@ class RobotControl:
         """Connection, state, the run in progress and the latest telemetry, typed."""
         with self._lock:
             snapshot, error = self._snapshot, self._error
-        return status_of(snapshot, error, time.monotonic())
+        return status_of(snapshot, error, time.monotonic(), self.warning)
 
     def summary(self) -> dict[str, Any]:
         """`status` as JSON values: what the API answers."""

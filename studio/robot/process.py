@@ -78,6 +78,8 @@ class Snapshot:
     """The latest run's status, done or not; None before the first."""
     fresh: bool = False
     """Whether ``sample`` is a new telemetry frame (the parent hands those to subscribers)."""
+    twin_firmware: str | None = None
+    """The firmware the embedded twin runs ("c" or "python"); None when the link is not on it."""
 
 
 class RobotChild:
@@ -214,7 +216,7 @@ class RobotChild:
     def snapshot(self, sample: TelemetrySample | None = None) -> Snapshot:
         """The link now; ``sample``: the telemetry frame it is sent for."""
         with self._lock:
-            link, url, playback = self._link, self._url, self._playback
+            link, url, playback, twin = self._link, self._url, self._playback, self._twin
         if link is None:
             return Snapshot(next(self._seq), False, None, None, None, None, None, None)
         connected = link.connected
@@ -228,6 +230,7 @@ class RobotChild:
             sample=sample if sample is not None else link.telemetry(),
             run=playback.status() if playback is not None else None,
             fresh=sample is not None,
+            twin_firmware=None if twin is None else twin.config.firmware_kind,
         )
 
     def _on_sample(self, sample: TelemetrySample) -> None:

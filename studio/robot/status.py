@@ -40,6 +40,12 @@ class RobotStatus:
     """The latest run, done or not; None before the first."""
     sample: TelemetrySample | None
     """The latest telemetry, however old (the measured angles stay drawn)."""
+    twin_firmware: str | None = None
+    """While connected to the embedded twin, the firmware it runs: "c" (the C core of
+    firmware/) or "python" (the reference); None on any other link."""
+    warning: str | None = None
+    """What the service settled for that was not asked (the twin on the Python reference
+    because the C core cannot run here); None otherwise."""
 
     @property
     def playing(self) -> str | None:
@@ -61,7 +67,9 @@ class RobotStatus:
             "url": self.url,
             "port": self.port,
             "firmware": self.firmware,
+            "twin_firmware": self.twin_firmware,
             "state": state,
+            "warning": self.warning,
             "error": self.error,
             "motion": self.playing,
             "run": None if self.run is None else _run_json(self.run),
@@ -72,11 +80,14 @@ class RobotStatus:
         }  # fmt: skip
 
 
-def status_of(snapshot: Snapshot | None, error: str | None, now: float) -> RobotStatus:
+def status_of(
+    snapshot: Snapshot | None, error: str | None, now: float, warning: str | None = None
+) -> RobotStatus:
     """The status a robot process's latest ``snapshot`` gives at ``now`` (`time.monotonic`);
-    ``error``: this side's last connection error."""
+    ``error``: this side's last connection error; ``warning``: the service's
+    (`RobotStatus.warning`)."""
     if snapshot is None:
-        return RobotStatus(False, None, None, None, None, error, None, None)
+        return RobotStatus(False, None, None, None, None, error, None, None, warning=warning)
     sample = snapshot.sample
     # `received_s` is the robot process's time.monotonic(): the same system-wide clock.
     fresh = snapshot.connected and sample is not None and now - sample.received_s < FRESH_S
@@ -89,6 +100,8 @@ def status_of(snapshot: Snapshot | None, error: str | None, now: float) -> Robot
         error=snapshot.lost or error,
         run=snapshot.run,
         sample=sample,
+        twin_firmware=snapshot.twin_firmware if snapshot.connected else None,
+        warning=warning,
     )
 
 

@@ -1,11 +1,12 @@
 """The robot twin: the controller's side of the protocol in real time, over TCP or a pty.
 
-A `Twin` runs the firmware at 500 Hz against the wall clock in a thread of its own (the Python
-reference `Firmware`, or the C core of firmware/ as `CoreFirmware`: `TwinConfig.firmware_kind`),
-reading and writing a byte stream paced at the UART's byte rate, with fault injection for tests
-and demos (dropped, corrupted and stalled frames, a disconnect). `ixi-studio twin` runs one in a
-process; code can start one in-process on a free loopback port. It logs what it executed, so
-that a test can compare that with what the host sent (docs/protocol.md, "The twin").
+A `Twin` runs the firmware at 500 Hz against the wall clock in a thread of its own (the C core
+of firmware/ as `CoreFirmware` by default, or the readable Python reference `Firmware`:
+`TwinConfig.firmware_kind`), reading and writing a byte stream paced at the UART's byte rate,
+with fault injection for tests and demos (dropped, corrupted and stalled frames, a
+disconnect). `ixi-studio twin` runs one in a process; code can start one in-process on a free
+loopback port. It logs what it executed, so that a test can compare that with what the host
+sent (docs/protocol.md, "The twin").
 """
 
 from __future__ import annotations
@@ -31,7 +32,8 @@ from studio.robot.protocol import BITS_PER_BYTE, CONTROL_RATE_HZ, FrameDecoder, 
 from studio.robot.transports import Port, PtyPort, TcpPort
 
 FirmwareKind = Literal["python", "c"]
-"""Which firmware the twin runs: the Python reference, or the C core (its host library)."""
+"""Which firmware the twin runs: the Python reference, or the C core (its host library): the
+default."""
 FIRMWARE_KINDS: tuple[str, ...] = get_args(FirmwareKind)
 TICK_S = 1.0 / CONTROL_RATE_HZ
 RESYNC_S = 0.1
@@ -52,9 +54,9 @@ class TwinConfig:
     """How the twin behaves: its firmware, its wire speed and the faults it injects."""
 
     firmware: FirmwareConfig = field(default_factory=FirmwareConfig)
-    firmware_kind: FirmwareKind = "python"
-    """Run the Python reference (`studio.robot.firmware`) or the C core (firmware/, built on
-    first use: `studio.robot.cfirmware`)."""
+    firmware_kind: FirmwareKind = "c"
+    """Run the C core (firmware/, the code a robot runs, built on first use:
+    `studio.robot.cfirmware`) or the Python reference (`studio.robot.firmware`)."""
     initial_angles_rad: tuple[float, ...] = (0.0,) * 6
     """Where the wheels are at power-up."""
     baud: int = 921_600

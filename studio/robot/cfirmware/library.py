@@ -34,7 +34,11 @@ def library_path() -> Path:
     if given:
         path = Path(given)
         if not path.is_file():
-            raise CFirmwareError(f"${ENVIRONMENT} = {given}: no such file")
+            raise CFirmwareError(
+                f"${ENVIRONMENT} = {given}: no such file: point it at a built library "
+                f"(`make -C firmware host` builds firmware/build/{LIBRARY_NAME}), or unset it "
+                "to have firmware/'s built on first use"
+            )
         return path
     if not _current(DEFAULT_PATH):
         build(DEFAULT_PATH)

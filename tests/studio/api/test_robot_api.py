@@ -78,6 +78,7 @@ def test_the_embedded_twin_is_connected(robot_served: Served) -> None:
     # "idle" comes from fresh telemetry (under 0.5 s old): wait for it, as a page does.
     state = _until(robot_served, lambda s: s["state"] == "idle")
     assert state["connected"] is True and state["url"] == "twin" and state["state"] == "idle"
+    assert state["twin_firmware"] == "c"  # the C core: the twin's default firmware
     assert state["port"].startswith("socket://127.0.0.1:")
     assert _get(robot_served, "/api/info").json()["robot"]["connected"] is True
 

@@ -191,12 +191,20 @@ def test_twin_needs_exactly_one_transport() -> None:
     assert done.stderr == "ixi-studio: error: give exactly one of --tcp HOST:PORT and --pty\n"
 
 
-def test_a_twin_whose_c_firmware_cannot_be_loaded_says_so_and_exits_2(tmp_path: Path) -> None:
+@pytest.mark.parametrize("chosen", [(), ("--firmware", "c")], ids=["default", "--firmware c"])
+def test_a_twin_whose_c_firmware_cannot_be_loaded_says_so_and_exits_2(
+    tmp_path: Path, chosen: tuple[str, ...]
+) -> None:
     missing = tmp_path / "libixi_firmware.so"
     done = subprocess.run(
-        [str(EXE), "twin", "--tcp", "127.0.0.1:0", "--firmware", "c"],
+        [str(EXE), "twin", "--tcp", "127.0.0.1:0", *chosen],  # the C core is the default
         capture_output=True, text=True, timeout=HANG_S,
         env={**os.environ, "IXI_FIRMWARE_LIB": str(missing)},
     )  # fmt: skip
     assert done.returncode == 2 and done.stdout == ""  # no URL: nothing listens
-    assert done.stderr == f"ixi-studio: error: $IXI_FIRMWARE_LIB = {missing}: no such file\n"
+    assert done.stderr == (
+        f"ixi-studio: error: $IXI_FIRMWARE_LIB = {missing}: no such file: point it at a built "
+        "library (`make -C firmware host` builds firmware/build/libixi_firmware.so), or unset it "
+        "to have firmware/'s built on first use; or run the Python reference firmware instead: "
+        "--firmware python\n"
+    )

@@ -91,7 +91,10 @@ def test_a_library_named_by_the_environment_must_exist(
     monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
     monkeypatch.setenv(library.ENVIRONMENT, str(tmp_path / "nothing.so"))
-    with pytest.raises(CFirmwareError, match=r"^\$IXI_FIRMWARE_LIB = .*nothing.so: no such file"):
+    fix = r"point it at a built library \(`make -C firmware host` builds"
+    with pytest.raises(
+        CFirmwareError, match=rf"^\$IXI_FIRMWARE_LIB = .*nothing.so: no such file: {fix}"
+    ):
         library.library_path()
 
 

@@ -130,6 +130,7 @@ def _consistent(summaries: list[dict[str, Any]]) -> None:
 def test_the_robot_process_plays_stops_estops_and_survives_a_kill(robot: RobotControl) -> None:
     summary = robot.summary()
     assert summary["connected"] and summary["url"] == TWIN, summary
+    assert summary["twin_firmware"] == "c" and summary["warning"] is None  # the default twin
     first_pid = robot.pid
     assert first_pid is not None and first_pid != os.getpid()
     # Light: none of the web server's packages, nor this process's main module (pytest).
@@ -185,13 +186,17 @@ def test_a_lost_link_never_shows_a_telemetry_state(studio: Studio) -> None:
 
 def test_the_summary_formats_a_stale_snapshot_as_disconnected() -> None:
     sample = _sample()
-    snapshot = Snapshot(7, True, TWIN, "socket://127.0.0.1:1", "fw", None, sample, None)
+    snapshot = Snapshot(7, True, TWIN, "socket://127.0.0.1:1", "fw", None, sample, None,
+                        twin_firmware="c")  # fmt: skip
     assert status_of(snapshot, None, sample.received_s).to_json()["state"] == "running"
     assert status_of(snapshot, None, sample.received_s + 5).to_json()["state"] == "unknown"
-    lost = Snapshot(8, False, TWIN, "socket://127.0.0.1:1", None, "gone", sample, None)
-    summary = status_of(lost, None, sample.received_s).to_json()
+    assert status_of(snapshot, None, sample.received_s).to_json()["twin_firmware"] == "c"
+    lost = Snapshot(8, False, TWIN, "socket://127.0.0.1:1", None, "gone", sample, None,
+                    twin_firmware="c")  # fmt: skip
+    summary = status_of(lost, None, sample.received_s, "settled").to_json()
     assert summary["state"] == "disconnected" and summary["error"] == "gone"
     assert summary["firmware"] is None and summary["buffer_ms"] is None
+    assert summary["twin_firmware"] is None and summary["warning"] == "settled"
 
 
 def _sample() -> TelemetrySample:
