@@ -32,17 +32,16 @@ STRICT := -std=c99 -Wall -Wextra -pedantic -Werror -Wshadow -Wstrict-prototypes 
 HOST_FLAGS := -O2 -fPIC -shared -fvisibility=hidden -DIXI_QUEUE_MAX=65535
 ASAN_FLAGS := -O1 -g -fPIC -shared -fvisibility=hidden -DIXI_QUEUE_MAX=65535 -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 
-# The Cortex-M3 builds (Debian's gcc-arm-none-eabi, newlib for memcpy, memset and sqrtf; no
-# heap: nothing defines _sbrk). -O2, not -Os: flash is plentiful (the LPC1768 image takes 20 KB
-# of the 64 KB allowed, 17 KB at -Os) and time is not: at -O2 the sample takes 7 % fewer
-# instructions than at -Os with the count fed back, 2.4 % with time stamping (-O3: 5-13 %
-# fewer again, for 7.5 KB more; docs/firmware.md). Soft float (no FPU): libgcc's.
+# The Cortex-M3 builds (Debian's gcc-arm-none-eabi, newlib for memcpy and memset; no heap:
+# nothing defines _sbrk). -O3: flash is plentiful (64 KB allowed) and time is not: the sample
+# takes about 10 % fewer instructions than at -O2 (docs/firmware.md, "The 2 ms budget"). Soft
+# float (no FPU), libgcc's, for the little float left outside the loops.
 ARM_CC ?= arm-none-eabi-gcc
 ARM_OBJCOPY ?= arm-none-eabi-objcopy
 ARM_SIZE ?= arm-none-eabi-size
 QEMU ?= qemu-system-arm
 PYTHON3 ?= python3
-ARM_FLAGS := -mcpu=cortex-m3 -mthumb -mfloat-abi=soft -O2 -g -ffunction-sections -fdata-sections -nostartfiles -Wl,--gc-sections
+ARM_FLAGS := -mcpu=cortex-m3 -mthumb -mfloat-abi=soft -O3 -g -ffunction-sections -fdata-sections -nostartfiles -Wl,--gc-sections
 ARM_LIBS := -lm
 M3_SOURCES := m3/startup.c m3/semihost.c m3/replay.c m3/bench.c m3/main.c
 M3_LDSCRIPT := m3/lm3s6965.ld

@@ -15,6 +15,10 @@
 #define IXI_DUTY_LIMIT_PCT 5.e+01f
 #define IXI_DUTY_LIMIT_WHOLE_PCT 50
 #define IXI_REFERENCE_LIMIT_Q15 1073741824
+/* The filters' mantissa shifts (design.h), the same for every system. */
+#define IXI_B_SHIFT 32
+#define IXI_C_SHIFT 13
+#define IXI_D_SHIFT 15
 #define IXI_TS_EVENTS 5
 #define IXI_TS_ORDER 2
 #define IXI_TS_HOVER_REVERSALS 3
@@ -36,9 +40,9 @@
  * States in 2^-22 (bound 360.9 rad). */
 #define IXI_CONTROLLER { 2, 22, \
     {{448790186, -284360435, 0}, {284360435, 1017511057, 0}, {0, 0, 0}}, \
-    {926002196, 101997175, 0}, 32, \
-    {565186887, -62254135, 0}, 14, \
-    684626365, 17 }
+    {926002196, 101997175, 0}, \
+    {282593444, -31127067, 0}, \
+    171156591 }
 
 /* The integrating plant's feedforward: F(z)·z/(z − 1) of r_k − r_(k−1).
  * z-domain: num [ 2.794121584e+03 -5.440701356e+03  2.659912921e+03 -3.683453542e-11]
@@ -46,9 +50,9 @@
  * States in 2^-21 (bound 561.7 rad). */
 #define IXI_FEEDFORWARD_INTEGRATING { 3, 21, \
     {{1008110365, 185000394, -23831982}, {-185000394, 1056663413, 9720865}, {-23831982, -9720865, 1059103526}}, \
-    {672157616, 14446780, 237120535}, 32, \
-    {820504902, -17635228, 289453776}, 13, \
-    600033041, 15 }
+    {672157616, 14446780, 237120535}, \
+    {820504902, -17635228, 289453776}, \
+    600033041 }
 #define IXI_FEEDFORWARD_INTEGRATING_DIFFERENCED 1
 /* Its state at rest under a unit input, (I − A)⁻¹ B, per Q15 unit. */
 #define IXI_FEEDFORWARD_INTEGRATING_STEADY {67592082, -86577402, 1034522173}, 28
@@ -60,9 +64,9 @@
  * States in 2^-21 (bound 981.6 rad). */
 #define IXI_FEEDFORWARD_IDENTIFIED { 3, 21, \
     {{1036078624, 181884731, -4418150}, {-181884731, 1030987660, 6997542}, {-4418152, -6997545, 1056811020}}, \
-    {862521964, 705586101, 90071752}, 34, \
-    {-1052883253, 861311164, -109950819}, 15, \
-    602404831, 15 }
+    {215630491, 176396525, 22517938}, \
+    {-263220813, 215327791, -27487705}, \
+    602404831 }
 #define IXI_FEEDFORWARD_IDENTIFIED_DIFFERENCED 0
 /* Its state at rest under a unit input, (I − A)⁻¹ B, per Q15 unit. */
 #define IXI_FEEDFORWARD_IDENTIFIED_STEADY {662295495, -481356814, 740155061}, 31

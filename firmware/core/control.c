@@ -82,13 +82,13 @@ static int64_t filter_step(const ixi_filter_design *d, int32_t *x, int32_t u)
     for (i = 0; i < d->order; ++i) {
         y += (int64_t)d->c[i] * x[i];
     }
-    y = scaled(y, d->c_shift) + scaled((int64_t)d->d * u, d->d_shift);
+    y = scaled(y, IXI_C_SHIFT) + scaled((int64_t)d->d * u, IXI_D_SHIFT);
     for (i = 0; i < d->order; ++i) {
         int64_t acc = 0;
         for (j = 0; j < d->order; ++j) {
             acc += (int64_t)d->a[i][j] * x[j];
         }
-        next[i] = clip32(scaled(acc, 30) + scaled((int64_t)d->b[i] * u, d->b_shift));
+        next[i] = clip32(scaled(acc, 30) + scaled((int64_t)d->b[i] * u, IXI_B_SHIFT));
     }
     for (i = 0; i < d->order; ++i) {
         x[i] = next[i];

@@ -58,9 +58,20 @@ static int64_t add(int64_t a, int64_t b)
     return a + b;
 }
 
+static int fits32(int64_t v)
+{
+    return v >= INT32_MIN && v <= INT32_MAX;
+}
+
 /* The fit's value at s (Q`q`, |s| < 2^(31 - q)): x(s) in Q26 steps, saturated. */
 static int64_t value(const int64_t *z, int32_t s, int q)
 {
+    if (fits32(z[0]) && fits32(z[1]) && fits32(z[2]) && q == 30) {
+        /* the usual fit on its own events: every term below 2^63, no saturation */
+        const int64_t half = (int64_t)1 << 29;
+        const int64_t inner = z[1] + (((int64_t)(int32_t)z[2] * s + half) >> 30);
+        return z[0] + ((inner * s + half) >> 30);
+    }
     return add(z[0], ixi_fx_mul_shift(add(z[1], ixi_fx_mul_shift(z[2], s, q)), s, q));
 }
 
@@ -95,7 +106,9 @@ static int scaled_times(const ixi_estimator *e, int m, int32_t *s, int32_t *x, i
     }
     shift = ixi_fx_bits((uint64_t)spread) - 30;
     for (i = 0; i < m; ++i) {
-        s[i] = (int32_t)ixi_fx_shift(c[i], shift);
+        /* below 2^30 either way: a left shift in 32 bits, or a right one that rounds */
+        s[i] = shift <= 0 ? (int32_t)c[i] * ((int32_t)1 << -shift)
+                          : (int32_t)((c[i] + ((int64_t)1 << (shift - 1))) >> shift);
     }
     return shift;
 }
@@ -107,71 +120,73 @@ static int scaled_times(const ixi_estimator *e, int m, int32_t *s, int32_t *x, i
  * norms of q1 and q2 (2^-40 m), a sum of squares: where the events cluster (four in one
  * sample after a long hold) q2 is small, and this keeps its digits that the normal equations'
  * elimination (S4 - S2^2 / m - ...) would cancel away. */
-static fit_result fit(const ixi_estimator *e, int m)
+static void fit(const ixi_estimator *e, int m, fit_result *r)
 {
-    fit_result r;
-    int32_t s[CAPACITY], x[CAPACITY];
-    int64_t sq[CAPACITY], q2[CAPACITY];
+    int32_t s[CAPACITY], x[CAPACITY], sq[CAPACITY];
+    int64_t q2[CAPACITY];
     int64_t s2 = 0, s3 = 0, sx = 0, xs = 0, xq2 = 0, p2 = 0, mean_sq, beta, z0, z1, z2 = 0;
     const int64_t tiny = (int64_t)m << 20; /* 2^-40 m in Q60 */
     int i, shift;
-    r.ok = 0;
-    r.misses = -1;
+    r->ok = 0;
+    r->misses = -1;
     if (m < 2) {
-        return r;
+        return;
     }
-    shift = scaled_times(e, m, s, x, &r.poly.sum);
+    shift = scaled_times(e, m, s, x, &r->poly.sum);
     if (shift == -128) {
-        return r;
+        return;
     }
     for (i = 0; i < m; ++i) {
-        const int64_t square = (int64_t)s[i] * s[i]; /* Q60 */
-        sq[i] = ixi_fx_shift(square, 30);             /* Q30 */
+        const int64_t square = (int64_t)s[i] * s[i];    /* Q60 */
+        sq[i] = (int32_t)((square + (1 << 29)) >> 30); /* Q30, <= 2^30 */
         s2 += square;
-        s3 += sq[i] * s[i];
+        s3 += (int64_t)sq[i] * s[i];
         sx += x[i];
         xs += (int64_t)x[i] * s[i];
     }
     if (!(s2 >= tiny)) {
-        return r;
+        return;
     }
-    /* a0 = mean x, a1 = <x, s> / <s, s> (Q26 steps) */
-    z0 = ixi_fx_shift(by_m(sx * ((int64_t)1 << 28), m), 2);
+    /* a0 = mean x, a1 = <x, s> / <s, s> (Q26 steps); |sx| <= 20: one 32-bit multiply */
+    z0 = ((int64_t)(int32_t)sx * inverse_q28[m] + 2) >> 2;
     z1 = ixi_fx_quotient(xs, s2, 56);
     if (m > 2) {
-        mean_sq = ixi_fx_shift(by_m(s2, m), 30);  /* Q30, < 1 */
+        /* Q30, < 1: S2 in Q28 (below 2^31) over m */
+        mean_sq = ((int64_t)(int32_t)(s2 >> 32) * inverse_q28[m] + ((int64_t)1 << 25)) >> 26;
         beta = ixi_fx_quotient(s3, s2, 30);       /* Q30, |beta| < 1 */
         for (i = 0; i < m; ++i) {
-            q2[i] = sq[i] - mean_sq - ixi_fx_shift(beta * s[i], 30);
+            q2[i] = sq[i] - mean_sq - (((int64_t)(int32_t)beta * s[i] + (1 << 29)) >> 30);
             p2 += q2[i] * q2[i];
             xq2 += x[i] * q2[i];
         }
         if (!(p2 >= tiny)) {
-            return r;
+            return;
         }
         /* x = a0 + a1 s + a2 (s^2 - mean_sq - beta s) */
         z2 = ixi_fx_quotient(xq2, p2, 56);
         z1 -= ixi_fx_mul_shift(z2, (int32_t)beta, 30);
         z0 -= ixi_fx_mul_shift(z2, (int32_t)mean_sq, 30);
     }
-    r.poly.z[0] = z0;
-    r.poly.z[1] = z1;
-    r.poly.z[2] = z2;
-    r.poly.shift = (int8_t)shift;
-    r.poly.m = (uint8_t)m;
-    r.ok = 1;
+    r->poly.z[0] = z0;
+    r->poly.z[1] = z1;
+    r->poly.z[2] = z2;
+    r->poly.shift = (int8_t)shift;
+    r->poly.m = (uint8_t)m;
+    r->ok = 1;
     if (m > 3) {
         /* Misses beyond 1/16 step fail every residual test (0.02 step RMS at most): clipped,
          * their squares stay small. */
         int64_t acc = 0;
         for (i = 0; i < m; ++i) {
-            int64_t miss = add((int64_t)x[i] * ONE, -value(r.poly.z, s[i], 30));
+            /* beyond 2^40 the miss is clipped anyway: no overflow in between */
+            const int64_t v = value(r->poly.z, s[i], 30);
+            int64_t miss = (int64_t)x[i] * ONE - (v > ((int64_t)1 << 40) ? ((int64_t)1 << 40)
+                                                  : (v < -((int64_t)1 << 40) ? -((int64_t)1 << 40) : v));
             miss = miss > (1 << 22) ? (1 << 22) : (miss < -(1 << 22) ? -(1 << 22) : miss);
             acc += miss * miss;
         }
-        r.misses = acc;
+        r->misses = acc;
     }
-    return r;
 }
 
 static uint64_t magnitude(int64_t v)
@@ -207,7 +222,7 @@ static uint32_t next_event(const ixi_fit_poly *p, int direction)
 {
     const int64_t s_now = sigma_q24(p, 0);
     int64_t best = -1;
-    int t, r;
+    int t;
     for (t = 0; t < 2; ++t) {
         const int64_t target = t == 0 ? ONE : 0;
         /* The roots do not change with the coefficients' common scale: below 2^30, the
@@ -225,18 +240,28 @@ static uint32_t next_event(const ixi_fit_poly *p, int direction)
         if (disc < 0) {
             continue;
         }
-        /* The cancellation-free form: a near-linear fit keeps its one finite root. */
-        q = -(c1 + (c1 >= 0 ? 1 : -1) * (int64_t)ixi_fx_sqrt((uint64_t)disc)) / 2;
-        for (r = 0; r < 2; ++r) {
-            const int64_t num = r == 0 ? q : c, den = r == 0 ? c2 : q;
-            int64_t root;
+        {
+            /* The cancellation-free form: a near-linear fit keeps its one finite root. */
+            const int64_t root_disc = (int64_t)ixi_fx_sqrt((uint64_t)disc);
+            const int sign = c1 >= 0 ? 1 : -1;
+            int64_t num, den, root;
+            q = -(c1 + sign * root_disc) / 2;
+            /* The fit's slope c1 + 2 c2 s is -sign sqrt(disc) at q / c2 and +sign sqrt(disc)
+             * at c / q (Vieta): only one root crosses the edge the way that counts, outwards
+             * through the far edge (slope > 0), inwards through the near one. */
+            if (target > 0 && root_disc == 0) {
+                continue;
+            }
+            if ((target > 0) == (sign > 0)) {
+                num = c, den = q;
+            } else {
+                num = q, den = c2;
+            }
             if (den == 0) {
                 continue;
             }
             root = den > 0 ? ixi_fx_quotient(num, den, 24) : ixi_fx_quotient(-num, -den, 24);
-            /* Crossing outwards through the far edge, or inwards through the near one. */
-            if (root > s_now &&
-                ((add(c1, 2 * ixi_fx_mul_shift(c2, clip_q24(root), 24)) > 0) == (target > 0))) {
+            if (root > s_now) {
                 best = best < 0 || root < best ? root : best;
             }
         }
@@ -311,7 +336,7 @@ void ixi_estimator_events(ixi_estimator *e, int32_t from, int32_t to, uint64_t f
     e->direction = (int8_t)direction;
     crossings = record_crossings(e, from, to, first, last, direction);
     m = e->stored;
-    f = fit(e, m);
+    fit(e, m, &f);
     /* A fit that moves against the newest event is wrong; through a reversal, only a smooth,
      * overdetermined turn may keep the events from before it. */
     keep = f.ok && (direction > 0 ? slope(&f.poly) > 0 : slope(&f.poly) < 0);
@@ -320,7 +345,7 @@ void ixi_estimator_events(ixi_estimator *e, int32_t from, int32_t to, uint64_t f
     }
     if (!keep && (f.ok || reversed)) {
         m = crossings < CAPACITY ? (int)crossings : CAPACITY;
-        f = fit(e, m);
+        fit(e, m, &f);
     }
     e->stored = (uint8_t)m;
     if (!f.ok) {

@@ -91,9 +91,16 @@ int64_t ixi_fx_quotient(int64_t num, int64_t den, int shift)
     return num < 0 ? -result : result;
 }
 
+/* ceil(sqrt((i + 1) 2^26)) for i = 16 ... 63: square roots' starting points from above. */
+static const uint32_t start[48] = {
+    33777, 34756, 35709, 36636, 37541, 38424, 39288, 40133, 40960, 41772, 42567, 43348,
+    44116, 44870, 45612, 46341, 47060, 47768, 48465, 49152, 49830, 50499, 51160, 51811,
+    52455, 53091, 53719, 54340, 54954, 55561, 56162, 56756, 57344, 57927, 58503, 59074,
+    59639, 60199, 60754, 61304, 61849, 62389, 62924, 63455, 63982, 64504, 65022, 65536};
+
 uint32_t ixi_fx_sqrt(uint64_t x)
 {
-    uint32_t root = 0, top, bit;
+    uint32_t root, top, guess32;
     uint64_t xn, guess, next;
     int e;
     if (x == 0) {
@@ -102,16 +109,17 @@ uint32_t ixi_fx_sqrt(uint64_t x)
     /* Normalise by an even shift into [2^62, 2^64): sqrt scales by half of it. */
     e = (64 - ixi_fx_bits(x)) & ~1;
     xn = x << e;
-    /* 16 bits from the top word, digit by digit. */
+    /* 16 bits from the top word: Newton from above on the 32-bit divider, started from a
+     * table of ceil(sqrt((i + 1) 2^26)) by its top six bits (within 3 %: two steps land
+     * within one of the floor). */
     top = (uint32_t)(xn >> 32);
-    for (bit = 1u << 30; bit; bit >>= 2) {
-        if (top >= root + bit) {
-            top -= root + bit;
-            root = (root >> 1) + bit;
-        } else {
-            root >>= 1;
-        }
+    guess32 = start[(top >> 26) - 16];
+    guess32 = (guess32 + top / guess32) >> 1;
+    guess32 = (guess32 + top / guess32) >> 1;
+    while ((uint64_t)guess32 * guess32 > top) {
+        --guess32;
     }
+    root = guess32;
     /* One Newton step from above doubles the bits: x / g on the 64-by-32 divider. */
     guess = ((uint64_t)root + 1) << 16;
     if (guess > 0xFFFFFFFFu) {

@@ -22,6 +22,9 @@ static inline int64_t ixi_fx_shift(int64_t x, int s)
     if (s > 0 && s <= 62) {
         return (x + ((int64_t)1 << (s - 1))) >> s;
     }
+    if (s < 0 && s > -32 && x > -(INT64_MAX >> -s) && x < (INT64_MAX >> -s)) {
+        return x * ((int64_t)1 << -s); /* a left shift that cannot overflow */
+    }
     return s == 0 ? x : ixi_fx_shift_wide(x, s);
 }
 

@@ -128,11 +128,13 @@ size_t ixi_decoder_take(ixi_decoder *decoder, const uint8_t *data, size_t length
     if (!decoder->overflowed) {
         uint8_t *out = decoder->buffer + decoder->length;
         const size_t room = (size_t)IXI_MAX_ENCODED - decoder->length;
-        const uint8_t *const stop = length < room ? end : data + room;
-        while (p < stop && *p != 0) {
-            *out++ = *p++;
-        }
-        decoder->length = (uint16_t)(out - decoder->buffer);
+        const size_t span = length < room ? length : room;
+        /* newlib's memchr and memcpy go a word at a time */
+        const uint8_t *const zero = (const uint8_t *)memchr(p, 0, span);
+        const size_t taken = zero ? (size_t)(zero - p) : span;
+        memcpy(out, p, taken);
+        p += taken;
+        decoder->length = (uint16_t)(decoder->length + taken);
         if (p == end || *p == 0) {
             return (size_t)(p - data);
         }

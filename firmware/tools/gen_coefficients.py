@@ -129,6 +129,9 @@ STATE_HEADROOM_BITS = 31
 REFERENCE_LIMIT_UNITS = 2**30
 """The loops clip references to ±2³⁰ Q15 units (±1.6384 rad, the wire's int16 of 50 µrad):
 every reference the protocol can express is within, and it bounds the feedforward's states."""
+SHIFTS = {"B": 32, "C": 13, "D": 15}
+"""The shifts of B's, C's and D's mantissas, the same for the three systems: constants in the C
+code (a 64-bit shift by a constant is 3 Cortex-M3 instructions, by a variable 8 or more)."""
 ERROR_LIMIT_UNITS = 2**31
 """The controller's input, the error, is an int32 (clipped): ±3.2768 rad."""
 
@@ -158,13 +161,17 @@ def telescoped_gains(system: System, samples: int = 60_000) -> FloatArray:
     return total + largest
 
 
-def mantissas(values: FloatArray) -> tuple[list[int], int]:
-    """One shared shift for `values` putting the largest mantissa in [2²⁹, 2³⁰)."""
+def mantissas(values: FloatArray, shift: int | None = None) -> tuple[list[int], int]:
+    """One shared shift for `values` putting the largest mantissa in [2²⁹, 2³⁰), or the
+    `shift` given (the same for every system, so that the C code shifts by a constant), which
+    must keep it within [2²⁵, 2³⁰): 25 bits or more."""
     largest = float(np.max(np.abs(values)))
-    shift = 29 - int(np.floor(np.log2(largest)))
+    if shift is None:
+        shift = 29 - int(np.floor(np.log2(largest)))
     assert 1 <= shift <= 62, (values, shift)
     ints = [int(np.rint(v * 2.0**shift)) for v in values]
     assert all(abs(i) < 2**30 for i in ints)
+    assert max(abs(i) for i in ints) >= 2**25, (values, shift)
     return ints, shift
 
 
@@ -180,15 +187,15 @@ def _ints(values: list[int], width: int) -> str:
 
 def _filter(name: str, system: System, comment: str, bound: float) -> tuple[str, int]:
     """The fixed-point system: states int32 of LSB 2⁻ᵏ (k from the states' `bound`, rad), A in
-    Q30, B, C and D each as int32 mantissas with a shared shift."""
+    Q30, B, C and D as int32 mantissas of the shifts `SHIFTS`."""
     n = system.order
     state_bits = STATE_HEADROOM_BITS - int(np.ceil(np.log2(bound)))
     lsb = 2.0**-state_bits
     a = [[int(np.rint(v * 2**30)) for v in row] for row in system.A]
     assert all(abs(v) < 2**30 for row in a for v in row), "an entry of A beyond ±1"
-    b, b_shift = mantissas(system.B * UNIT_RAD / lsb)
-    c, c_shift = mantissas(system.C * lsb * 2**DUTY_BITS)
-    d, d_shift = mantissas(np.array([system.D * UNIT_RAD * 2**DUTY_BITS]))
+    b, _ = mantissas(system.B * UNIT_RAD / lsb, SHIFTS["B"])
+    c, _ = mantissas(system.C * lsb * 2**DUTY_BITS, SHIFTS["C"])
+    d, _ = mantissas(np.array([system.D * UNIT_RAD * 2**DUTY_BITS]), SHIFTS["D"])
     rows = [_ints(a[i], 3) for i in range(n)] + [_ints([], 3)] * (3 - n)
     num, den = signal.ss2tf(system.A, system.B[:, None], system.C[None, :], system.D)
     text = (
@@ -198,9 +205,9 @@ def _filter(name: str, system: System, comment: str, bound: float) -> tuple[str,
         f" * States in 2^-{state_bits} (bound {bound:.4g} rad). */\n"
         f"#define {name} {{ {n}, {state_bits}, \\\n"
         f"    {{{', '.join(rows)}}}, \\\n"
-        f"    {_ints(b, 3)}, {b_shift}, \\\n"
-        f"    {_ints(c, 3)}, {c_shift}, \\\n"
-        f"    {d[0]}, {d_shift} }}\n"
+        f"    {_ints(b, 3)}, \\\n"
+        f"    {_ints(c, 3)}, \\\n"
+        f"    {d[0]} }}\n"
     )
     return text, state_bits
 
@@ -234,6 +241,8 @@ def header() -> str:
         f"#define IXI_DUTY_LIMIT_PCT {f32(control.DUTY_LIMIT_PCT)}\n",
         f"#define IXI_DUTY_LIMIT_WHOLE_PCT {whole(control.DUTY_LIMIT_PCT)}\n",
         f"#define IXI_REFERENCE_LIMIT_Q15 {REFERENCE_LIMIT_UNITS}\n",
+        "/* The filters' mantissa shifts (design.h), the same for every system. */\n",
+        *(f"#define IXI_{k}_SHIFT {v}\n" for k, v in SHIFTS.items()),
         f"#define IXI_TS_EVENTS {control.TIMESTAMP_EVENTS}\n",
         f"#define IXI_TS_ORDER {control.TIMESTAMP_ORDER}\n",
         f"#define IXI_TS_HOVER_REVERSALS {est.HOVER_REVERSALS}\n",
