@@ -147,6 +147,7 @@ void ixi_loop_step(ixi_loop *loop, const ixi_encoders *encoders, const int32_t *
             duty = duty > 0 ? LIMIT_Q32 : -LIMIT_Q32;
         }
         /* Within +-50 % it fits Q24 in an int32, which a float takes to its last bit. */
-        out->duty_pct[w] = (float)(int32_t)scaled(duty, IXI_DUTY_BITS - 24) * (1.0f / 16777216.0f);
+        out->duty_q24[w] = (int32_t)scaled(duty, IXI_DUTY_BITS - 24);
+        out->duty_pct[w] = (float)out->duty_q24[w] * (1.0f / 16777216.0f);
     }
 }

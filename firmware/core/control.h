@@ -38,7 +38,8 @@ typedef struct ixi_loop {
 } ixi_loop;
 
 typedef struct ixi_loop_output {
-    float duty_pct[IXI_WHEELS];       /* after saturation */
+    float duty_pct[IXI_WHEELS];       /* after saturation, for the drive */
+    int32_t duty_q24[IXI_WHEELS];     /* the same in Q24 %, exactly: for telemetry */
     int32_t offset_q26[IXI_WHEELS]; /* what the controller saw less the count, Q26 steps */
     uint8_t saturated;                /* bit w: wheel w's command exceeded +-50 % */
 } ixi_loop_output;

@@ -140,7 +140,8 @@ static void telemetry(ixi_firmware *fw)
                                  ixi_shift_round_even(offset, 26);
         t->measured[w] = (int16_t)clip(measured, -32768, 32767);
         t->reference[w] = units_of_q15(fw->reference[w]);
-        t->duty[w] = (int16_t)ixi_round_even(fw->loop_out.duty_pct[w] * 100.0f, -32768, 32767);
+        /* 0.01 % units, rounded as numpy's rint: within +-5000, as the duty is */
+        t->duty[w] = (int16_t)ixi_shift_round_even((int64_t)fw->loop_out.duty_q24[w] * 100, 24);
     }
     ixi_fw_send(fw, &m);
 }
@@ -166,6 +167,7 @@ static void clamped(ixi_firmware *fw)
     for (w = 0; w < IXI_WHEELS; ++w) {
         fw->reference[w] = fw->counts[w] * (IXI_UNITS_PER_STEP * IXI_Q15_PER_UNIT);
         fw->loop_out.duty_pct[w] = 0.0f;
+        fw->loop_out.duty_q24[w] = 0;
         fw->loop_out.offset_q26[w] = 0;
     }
     fw->loop_out.saturated = 0;

@@ -15,9 +15,9 @@
 
 volatile board_stats ixi_board_stats;
 
-/* newlib's sqrtf (the estimator's) sets errno on a negative argument, and newlib's own
- * __errno brings in its 1 KB reentrancy structure (impure_data). Nothing reads errno here:
- * one int instead. */
+/* Should a libm function be linked (none is: the loops and the estimator are integer), its
+ * errno would bring in newlib's 1 KB reentrancy structure (impure_data) through newlib's own
+ * __errno. Nothing reads errno here: one int instead. */
 static int errno_value;
 
 int *__errno(void)

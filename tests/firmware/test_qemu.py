@@ -31,8 +31,8 @@ import measure_budget
 
 VECTORS = dict(gen_vectors.committed())
 QEMU_TIMEOUT_S = 60
-WORST_INSTRUCTIONS = 95_500
-"""The worst sample measured today (94,845 instructions, the fast-reversal case), with a
+WORST_INSTRUCTIONS = 27_850
+"""The worst sample measured today (27,590 instructions, the fast-reversal case), with a
 little room: a change to the core that makes the sample longer fails here and must say so in
 docs/firmware.md's budget table (and raise this)."""
 
@@ -166,11 +166,22 @@ def test_the_worst_sample_does_not_grow(bench: measure_budget.Bench) -> None:
     )
 
 
+def test_the_count_loop_is_within_20_percent_of_the_tick(bench: measure_budget.Bench) -> None:
+    """The LPC1768 build's default (the count fed back): its sample, a full SETPOINTS frame in
+    and telemetry out, within the target at the flash's CPI bound."""
+    n = bench.instructions["count", "service"]
+    assert measure_budget.cycles(n) <= measure_budget.BUDGET_CYCLES, (
+        f"count: {n:,} instructions, {measure_budget.cycles(n):,} cycles at CPI "
+        f"{measure_budget.CPI_BOUND} > {measure_budget.BUDGET_CYCLES:,}"
+    )
+
+
 @pytest.mark.xfail(
     strict=True,
-    reason="the core's float32 time-stamping estimator costs 8,400-10,700 instructions a wheel in "
-    "libgcc's soft float (73 % of the worst sample is soft float), and even the count-only loop "
-    "takes 29,245 instructions: see docs/firmware.md, 'The 2 ms budget'",
+    reason="with time stamping the worst sample (five edges a wheel, all six wheels refitting) "
+    "takes 27,590 instructions, 60,700 cycles at the flash's CPI bound of 2.2: 32 % of the "
+    "tick against the 20 % target (the estimator's integer fit is 2,400 instructions a wheel); "
+    "see docs/firmware.md, 'The 2 ms budget'",
 )
 def test_the_worst_sample_is_within_20_percent_of_the_tick(bench: measure_budget.Bench) -> None:
     worst = measure_budget.cycles(bench.worst())
