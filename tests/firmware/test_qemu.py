@@ -180,8 +180,8 @@ def test_the_count_loop_is_within_20_percent_of_the_tick(bench: measure_budget.B
     strict=True,
     reason="with time stamping the worst sample (five edges a wheel, all six wheels refitting) "
     "takes 27,590 instructions, 60,700 cycles at the flash's CPI bound of 2.2: 32 % of the "
-    "tick against the 20 % target (the estimator's integer fit is 2,400 instructions a wheel); "
-    "see docs/firmware.md, 'The 2 ms budget'",
+    "tick against the 20 % target; the integer estimator, 2,650 instructions a wheel, is 58 % of "
+    "it: see docs/firmware.md, 'The 2 ms budget'",
 )
 def test_the_worst_sample_is_within_20_percent_of_the_tick(bench: measure_budget.Bench) -> None:
     worst = measure_budget.cycles(bench.worst())
