@@ -122,9 +122,8 @@ static int scaled_times(const ixi_estimator *e, int m, int32_t *s, int32_t *x, i
  * elimination (S4 - S2^2 / m - ...) would cancel away. */
 static void fit(const ixi_estimator *e, int m, fit_result *r)
 {
-    int32_t s[CAPACITY], x[CAPACITY], sq[CAPACITY];
-    int64_t q2[CAPACITY];
-    int64_t s2 = 0, s3 = 0, sx = 0, xs = 0, xq2 = 0, p2 = 0, mean_sq, beta, z0, z1, z2 = 0;
+    int32_t s[CAPACITY], x[CAPACITY], sq[CAPACITY], q2[CAPACITY];
+    int64_t s2 = 0, s3 = 0, sx = 0, xs = 0, xq2 = 0, p2 = 0, a0, a1, a2 = 0, mean_sq = 0, beta = 0;
     const int64_t tiny = (int64_t)m << 20; /* 2^-40 m in Q60 */
     int i, shift;
     r->ok = 0;
@@ -148,40 +147,38 @@ static void fit(const ixi_estimator *e, int m, fit_result *r)
         return;
     }
     /* a0 = mean x, a1 = <x, s> / <s, s> (Q26 steps); |sx| <= 20: one 32-bit multiply */
-    z0 = ((int64_t)(int32_t)sx * inverse_q28[m] + 2) >> 2;
-    z1 = ixi_fx_quotient(xs, s2, 56);
+    a0 = ((int64_t)(int32_t)sx * inverse_q28[m] + 2) >> 2;
+    a1 = ixi_fx_quotient(xs, s2, 56);
     if (m > 2) {
         /* Q30, < 1: S2 in Q28 (below 2^31) over m */
         mean_sq = ((int64_t)(int32_t)(s2 >> 32) * inverse_q28[m] + ((int64_t)1 << 25)) >> 26;
-        beta = ixi_fx_quotient(s3, s2, 30);       /* Q30, |beta| < 1 */
+        beta = ixi_fx_quotient(s3, s2, 30); /* Q30, |beta| < 1 */
         for (i = 0; i < m; ++i) {
-            q2[i] = sq[i] - mean_sq - (((int64_t)(int32_t)beta * s[i] + (1 << 29)) >> 30);
-            p2 += q2[i] * q2[i];
-            xq2 += x[i] * q2[i];
+            /* |s^2 - mean| <= 1 and |beta s| < 1: |q2| < 2, an int32 in Q30 */
+            q2[i] = (int32_t)(sq[i] - mean_sq -
+                              (((int64_t)(int32_t)beta * s[i] + (1 << 29)) >> 30));
+            p2 += (int64_t)q2[i] * q2[i];
+            xq2 += (int64_t)x[i] * q2[i];
         }
         if (!(p2 >= tiny)) {
             return;
         }
-        /* x = a0 + a1 s + a2 (s^2 - mean_sq - beta s) */
-        z2 = ixi_fx_quotient(xq2, p2, 56);
-        z1 -= ixi_fx_mul_shift(z2, (int32_t)beta, 30);
-        z0 -= ixi_fx_mul_shift(z2, (int32_t)mean_sq, 30);
+        a2 = ixi_fx_quotient(xq2, p2, 56);
     }
-    r->poly.z[0] = z0;
-    r->poly.z[1] = z1;
-    r->poly.z[2] = z2;
+    /* x = a0 + a1 s + a2 (s^2 - mean_sq - beta s), in powers of s */
+    r->poly.z[0] = a0 - ixi_fx_mul_shift(a2, (int32_t)mean_sq, 30);
+    r->poly.z[1] = a1 - ixi_fx_mul_shift(a2, (int32_t)beta, 30);
+    r->poly.z[2] = a2;
     r->poly.shift = (int8_t)shift;
     r->poly.m = (uint8_t)m;
     r->ok = 1;
     if (m > 3) {
-        /* Misses beyond 1/16 step fail every residual test (0.02 step RMS at most): clipped,
-         * their squares stay small. */
+        /* The misses in the orthogonal basis, where they are cheapest. Beyond 1/16 step one
+         * fails every residual test (0.02 step RMS at most): clipped, the squares stay small. */
         int64_t acc = 0;
         for (i = 0; i < m; ++i) {
-            /* beyond 2^40 the miss is clipped anyway: no overflow in between */
-            const int64_t v = value(r->poly.z, s[i], 30);
-            int64_t miss = (int64_t)x[i] * ONE - (v > ((int64_t)1 << 40) ? ((int64_t)1 << 40)
-                                                  : (v < -((int64_t)1 << 40) ? -((int64_t)1 << 40) : v));
+            int64_t miss = (int64_t)x[i] * ONE - a0 - ixi_fx_mul_shift(a1, s[i], 30) -
+                           ixi_fx_mul_shift(a2, q2[i], 30);
             miss = miss > (1 << 22) ? (1 << 22) : (miss < -(1 << 22) ? -(1 << 22) : miss);
             acc += miss * miss;
         }
@@ -211,20 +208,34 @@ static uint32_t ticks_at(const ixi_fit_poly *p, int64_t s_q24)
 {
     /* s 2^shift = m t - sum, so t = (s 2^shift + sum) / m */
     const int64_t scaled = ixi_fx_shift(s_q24, -(p->shift + 6)) + p->sum;
-    const int64_t t = by_m(scaled, p->m);
-    return t <= 0 ? 0 : (t >= (int64_t)HORIZON_NEVER ? HORIZON_NEVER : (uint32_t)t);
+    if (scaled <= 0) {
+        return 0;
+    }
+    if (scaled <= (int64_t)UINT32_MAX - CAPACITY) {
+        return ((uint32_t)scaled + p->m / 2u) / p->m; /* the 32-bit divider, to nearest */
+    }
+    {
+        const int64_t t = by_m(scaled, p->m);
+        return t >= (int64_t)HORIZON_NEVER ? HORIZON_NEVER : (uint32_t)t;
+    }
 }
 
 /* Ticks from the newest event until the fit crosses the cell's far edge, or comes back to its
  * near edge after turning (the roots in s, then in time: s grows with time); HORIZON_NEVER if
  * none. */
-static uint32_t next_event(const ixi_fit_poly *p, int direction)
+static uint32_t next_event(const ixi_fit_poly *p, int direction, int64_t dxds)
 {
     const int64_t s_now = sigma_q24(p, 0);
+    const int64_t curve = direction * p->z[2], rising = direction * dxds;
     int64_t best = -1;
     int t;
     for (t = 0; t < 2; ++t) {
         const int64_t target = t == 0 ? ONE : 0;
+        /* Past the newest event a fit that never falls cannot come back through the near
+         * edge, one that never rises cannot cross the far one: no root to look for. */
+        if (t == 0 ? (curve <= 0 && rising <= 0) : (curve >= 0 && rising >= 0)) {
+            continue;
+        }
         /* The roots do not change with the coefficients' common scale: below 2^30, the
          * discriminant stays below 2^63. */
         int64_t c2 = direction * p->z[2], c1 = direction * p->z[1];
@@ -308,11 +319,11 @@ static int64_t slope(const ixi_fit_poly *p)
     return add(p->z[1], 2 * ixi_fx_mul_shift(p->z[2], (int32_t)ixi_fx_shift(-p->sum, p->shift), 30));
 }
 
-/* The speed at the newest event, steps a tick, as speed_man 2^-speed_exp. */
-static void set_speed(ixi_estimator *e, const ixi_fit_poly *p)
+/* The speed at the newest event, steps a tick, as speed_man 2^-speed_exp, from the fit's
+ * slope there, dx/ds. */
+static void set_speed(ixi_estimator *e, const ixi_fit_poly *p, int64_t dxds)
 {
     /* dx/dt = dx/ds ds/dt with ds/dt = m 2^-shift in Q30 a tick */
-    const int64_t dxds = slope(p);
     const uint64_t speed = (magnitude(dxds) >> 3) * p->m; /* 2^-3: m dx/ds stays in 64 bits */
     const int bits = ixi_fx_bits(speed);
     if (bits == 0) {
@@ -329,7 +340,7 @@ void ixi_estimator_events(ixi_estimator *e, int32_t from, int32_t to, uint64_t f
 {
     const int direction = to > from ? 1 : -1;
     const int reversed = direction != e->direction;
-    int64_t crossings;
+    int64_t crossings, dxds;
     int m, keep;
     fit_result f;
     e->reversals = (uint8_t)(reversed ? (e->reversals < 255 ? e->reversals + 1 : 255) : 0);
@@ -339,13 +350,15 @@ void ixi_estimator_events(ixi_estimator *e, int32_t from, int32_t to, uint64_t f
     fit(e, m, &f);
     /* A fit that moves against the newest event is wrong; through a reversal, only a smooth,
      * overdetermined turn may keep the events from before it. */
-    keep = f.ok && (direction > 0 ? slope(&f.poly) > 0 : slope(&f.poly) < 0);
+    dxds = f.ok ? slope(&f.poly) : 0;
+    keep = f.ok && (direction > 0 ? dxds > 0 : dxds < 0);
     if (reversed) {
         keep = keep && f.misses >= 0 && f.misses < IXI_TS_TURN_MISSES_Q52 * m;
     }
     if (!keep && (f.ok || reversed)) {
         m = crossings < CAPACITY ? (int)crossings : CAPACITY;
         fit(e, m, &f);
+        dxds = f.ok ? slope(&f.poly) : 0;
     }
     e->stored = (uint8_t)m;
     if (!f.ok) {
@@ -354,10 +367,10 @@ void ixi_estimator_events(ixi_estimator *e, int32_t from, int32_t to, uint64_t f
         return;
     }
     e->poly = f.poly;
-    set_speed(e, &f.poly);
+    set_speed(e, &f.poly, dxds);
     if (f.misses >= 0 && f.misses < IXI_TS_SMOOTH_MISSES_Q52 * m) {
         e->fit = IXI_FIT_SMOOTH;
-        e->horizon = next_event(&e->poly, direction);
+        e->horizon = next_event(&e->poly, direction, dxds);
     } else {
         /* ROUGH_HORIZON / speed ticks */
         const int64_t h = e->speed_man ? ixi_fx_quotient(IXI_TS_ROUGH_HORIZON_Q26, e->speed_man,

@@ -47,12 +47,14 @@ static const uint16_t crc_table[256] = {
 
 uint16_t ixi_crc16(const uint8_t *data, size_t length)
 {
-    uint16_t crc = 0xFFFFu;
-    size_t i;
-    for (i = 0; i < length; ++i) {
-        crc = (uint16_t)((uint16_t)(crc << 8) ^ crc_table[((crc >> 8) ^ data[i]) & 0xFFu]);
+    /* 32 bits wide: the bits above 16 are never read (the index takes bits 8-15), so no
+     * truncation a byte. */
+    uint32_t crc = 0xFFFFu;
+    const uint8_t *const end = data + length;
+    while (data < end) {
+        crc = (crc << 8) ^ crc_table[((crc >> 8) ^ *data++) & 0xFFu];
     }
-    return crc;
+    return (uint16_t)crc;
 }
 
 size_t ixi_cobs_encode(const uint8_t *data, size_t length, uint8_t *out)
@@ -83,36 +85,37 @@ size_t ixi_cobs_encode(const uint8_t *data, size_t length, uint8_t *out)
 
 int ixi_cobs_decode(const uint8_t *data, size_t length, uint8_t *out)
 {
-    size_t in = 0;
-    size_t written = 0;
+    const uint8_t *in = data;
+    const uint8_t *const end = data + length;
+    uint8_t *o = out;
     if (length == 0) {
         return 0;
     }
     for (;;) {
-        size_t code = data[in];
-        size_t end;
+        const size_t code = *in++;
+        const uint8_t *block_end;
         if (code == 0) {
             return -1;
         }
-        ++in;
-        end = in + code - 1;
-        if (end > length) {
+        if (code - 1 > (size_t)(end - in)) {
             return -1; /* not enough input bytes for the block's length code */
         }
-        for (; in < end; ++in) {
-            if (data[in] == 0) {
+        block_end = in + code - 1;
+        while (in < block_end) {
+            const uint8_t byte = *in++;
+            if (byte == 0) {
                 return -1;
             }
-            out[written++] = data[in];
+            *o++ = byte;
         }
-        if (in >= length) {
+        if (in >= end) {
             break;
         }
         if (code < 0xFFu) {
-            out[written++] = 0;
+            *o++ = 0;
         }
     }
-    return (int)written;
+    return (int)(o - out);
 }
 
 void ixi_decoder_reset(ixi_decoder *decoder)
