@@ -88,6 +88,30 @@ static int scaled_times(const ixi_estimator *e, int m, int32_t *s, int32_t *x, i
     int i, k = newest(e), shift;
     const uint64_t t_ref = e->event_t[k];
     const int32_t b_ref = e->event_b[k];
+    const int oldest = (k - (m - 1) + CAPACITY) % CAPACITY;
+    if (t_ref - e->event_t[oldest] < ((uint64_t)1 << 26)) {
+        /* The usual window, within 2^26 ticks (1,400 samples): |m d - sum| < 2^30 in 32 bits */
+        int32_t c32[CAPACITY], sum32 = 0, spread32 = 0;
+        for (i = 0; i < m; ++i) {
+            c32[i] = -(int32_t)(uint32_t)(t_ref - e->event_t[k]);
+            x[i] = e->event_b[k] - b_ref;
+            sum32 += c32[i];
+            k = k > 0 ? k - 1 : CAPACITY - 1;
+        }
+        for (i = 0; i < m; ++i) {
+            c32[i] = m * c32[i] - sum32;
+            spread32 = c32[i] > spread32 ? c32[i] : (-c32[i] > spread32 ? -c32[i] : spread32);
+        }
+        *sum = sum32;
+        if (spread32 == 0) {
+            return -128;
+        }
+        shift = ixi_fx_bits((uint32_t)spread32) - 30; /* <= 0 */
+        for (i = 0; i < m; ++i) {
+            s[i] = c32[i] * ((int32_t)1 << -shift);
+        }
+        return shift;
+    }
     *sum = 0;
     for (i = 0; i < m; ++i) {
         /* Times are at most 2^58 ticks apart (350 years at 24 MHz): m d stays in int64. */

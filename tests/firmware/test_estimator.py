@@ -137,3 +137,19 @@ def test_the_multiply_shift_rounds_half_up(library: Library, a: int, b: int, s: 
     exact = (a * b + 2 ** (s - 1)) >> s
     if abs(exact) < 2**62:
         assert library.dll.ixi_host_fx_mul_shift(a, b, s) == exact
+
+
+def test_a_creeping_wheel_whose_events_span_thousands_of_samples(library: Library) -> None:
+    """Events 700 to 1,100 samples apart: the fit's window spans more than 2^26 ticks, where
+    the C core scales its times in 64 bits instead of 32."""
+    rng = np.random.default_rng(7)
+    t = np.arange(6000)[:, None]
+    per_step = rng.uniform(700, 1100, 6)
+    signs = rng.choice([-1.0, 1.0], 6)
+    angles = (t / per_step + rng.uniform(0, 1, 6)) * ENCODER_STEP_RAD * signs
+    engine = timestamp_estimate(angles, capture_ticks_per_sample=TICKS)
+    c = c_estimate(library, angles)
+    error = np.abs(c - engine) / ENCODER_STEP_RAD
+    assert error.max() <= TOLERANCE_STEPS, f"{error.max():.3g} steps"
+    # once five events are in, it tracks the creep (before, it is the count)
+    assert np.max(np.abs(c[5600:] - angles[5600:])) < 0.05 * ENCODER_STEP_RAD
