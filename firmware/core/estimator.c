@@ -81,6 +81,15 @@ typedef struct fit_result {
     int64_t misses; /* the squared residuals' sum, Q52 steps^2; -1: an exact fit */
 } fit_result;
 
+/* b - b_ref, within +-2^12 steps: a window's events are within 4 steps of each other on a
+ * wheel (consecutive boundaries), but not on encoders gone wrong, where this keeps every sum
+ * below its bound. */
+static int32_t steps_from(int32_t b, int32_t b_ref)
+{
+    const int64_t d = (int64_t)b - b_ref;
+    return (int32_t)(d > 4096 ? 4096 : (d < -4096 ? -4096 : d));
+}
+
 /* The events' scaled times s_i (Q30) and the shift that made them: |s| < 1, max |s| >= 1/2. */
 static int scaled_times(const ixi_estimator *e, int m, int32_t *s, int32_t *x, int64_t *sum)
 {
@@ -88,16 +97,21 @@ static int scaled_times(const ixi_estimator *e, int m, int32_t *s, int32_t *x, i
     int i, k = newest(e), shift;
     const uint64_t t_ref = e->event_t[k];
     const int32_t b_ref = e->event_b[k];
-    const int oldest = (k - (m - 1) + CAPACITY) % CAPACITY;
-    if (t_ref - e->event_t[oldest] < ((uint64_t)1 << 26)) {
-        /* The usual window, within 2^26 ticks (1,400 samples): |m d - sum| < 2^30 in 32 bits */
-        int32_t c32[CAPACITY], sum32 = 0, spread32 = 0;
-        for (i = 0; i < m; ++i) {
-            c32[i] = -(int32_t)(uint32_t)(t_ref - e->event_t[k]);
-            x[i] = e->event_b[k] - b_ref;
-            sum32 += c32[i];
-            k = k > 0 ? k - 1 : CAPACITY - 1;
+    int32_t c32[CAPACITY], sum32 = 0, spread32 = 0;
+    for (i = 0; i < m; ++i) {
+        /* Each event within 2^26 ticks before the newest (1,400 samples), the usual window:
+         * |m d - sum| < 2^30, all in 32 bits. (A capture timer gone wrong can put an event
+         * after the newest: the 64-bit path below takes that.) */
+        const uint64_t back = t_ref - e->event_t[k];
+        if (back >= ((uint64_t)1 << 26)) {
+            break;
         }
+        c32[i] = -(int32_t)back;
+        x[i] = steps_from(e->event_b[k], b_ref);
+        sum32 += c32[i];
+        k = k > 0 ? k - 1 : CAPACITY - 1;
+    }
+    if (i == m) {
         for (i = 0; i < m; ++i) {
             c32[i] = m * c32[i] - sum32;
             spread32 = c32[i] > spread32 ? c32[i] : (-c32[i] > spread32 ? -c32[i] : spread32);
@@ -112,12 +126,13 @@ static int scaled_times(const ixi_estimator *e, int m, int32_t *s, int32_t *x, i
         }
         return shift;
     }
+    k = newest(e);
     *sum = 0;
     for (i = 0; i < m; ++i) {
         /* Times are at most 2^58 ticks apart (350 years at 24 MHz): m d stays in int64. */
         const uint64_t back = t_ref - e->event_t[k];
         c[i] = -(int64_t)(back < ((uint64_t)1 << 58) ? back : ((uint64_t)1 << 58));
-        x[i] = e->event_b[k] - b_ref;
+        x[i] = steps_from(e->event_b[k], b_ref);
         *sum += c[i];
         k = k > 0 ? k - 1 : CAPACITY - 1;
     }
