@@ -44,6 +44,12 @@ typedef struct ixi_estimator {
 
 void ixi_estimator_reset(ixi_estimator *estimator);
 
+/* The slot of the newest event. */
+static inline int ixi_estimator_newest(const ixi_estimator *estimator)
+{
+    return estimator->head > 0 ? estimator->head - 1 : IXI_TS_EVENTS - 1;
+}
+
 /* The count went from `from` to `to` during the last sample: record the boundaries crossed,
  * the first at timer time `first`, the last at `last` (64-bit), in between evenly spaced
  * (the wheel moves linearly within a sample), and refit. */
