@@ -110,8 +110,12 @@ static uint32_t next_event(const ixi_fit_poly *p, int direction, int64_t dxds)
     const int64_t s_now = sigma_q24(p, 0);
     const int64_t curve = direction * p->z[2], rising = direction * dxds;
     int64_t best = -1;
-    int t;
-    for (t = 0; t < 2; ++t) {
+    int n;
+    /* Rising at the newest event, the fit crosses the far edge (if ever) before it can turn
+     * and come back through the near one; falling, the near edge first: the edge it meets
+     * first is looked for first, and the other only if it meets none. */
+    for (n = 0; n < 2 && best < 0; ++n) {
+        const int t = rising > 0 ? n : 1 - n;
         const int64_t target = t == 0 ? ONE : 0;
         /* Past the newest event a fit that never falls cannot come back through the near
          * edge, one that never rises cannot cross the far one: no root to look for. */
@@ -155,7 +159,7 @@ static uint32_t next_event(const ixi_fit_poly *p, int direction, int64_t dxds)
             }
             root = den > 0 ? ixi_fx_quotient(num, den, 24) : ixi_fx_quotient(-num, -den, 24);
             if (root > s_now) {
-                best = best < 0 || root < best ? root : best;
+                best = root;
             }
         }
     }

@@ -142,12 +142,20 @@ void ixi_estimator_fit(const ixi_estimator *e, int m, ixi_fit_result *r)
     if (m > 3) {
         /* The misses in the orthogonal basis, where they are cheapest. Beyond 1/16 step one
          * fails every residual test (0.02 step RMS at most): clipped, the squares stay small. */
+        const int narrow = a1 >= INT32_MIN && a1 <= INT32_MAX && a2 >= INT32_MIN && a2 <= INT32_MAX;
         int64_t acc = 0;
         for (i = 0; i < m; ++i) {
-            int64_t miss = (int64_t)x[i] * ONE - a0 - ixi_fx_mul_shift(a1, s[i], 30) -
-                           ixi_fx_mul_shift(a2, q2[i], 30);
+            const int64_t half = (int64_t)1 << 29;
+            /* the usual fit's coefficients are int32: one SMULL each */
+            int64_t miss = (int64_t)x[i] * ONE - a0 -
+                           (narrow ? ((int64_t)(int32_t)a1 * s[i] + half) >> 30
+                                   : ixi_fx_mul_shift(a1, s[i], 30)) -
+                           (narrow ? ((int64_t)(int32_t)a2 * q2[i] + half) >> 30
+                                   : ixi_fx_mul_shift(a2, q2[i], 30));
+            int32_t clipped;
             miss = miss > (1 << 22) ? (1 << 22) : (miss < -(1 << 22) ? -(1 << 22) : miss);
-            acc += miss * miss;
+            clipped = (int32_t)miss;
+            acc += (int64_t)clipped * clipped;
         }
         r->misses = acc;
     }

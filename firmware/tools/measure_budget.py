@@ -45,12 +45,12 @@ BUDGET_CYCLES = SAMPLE_CYCLES // 5
 """The target: 20 % of the sample (38,400 cycles), the rest for the UART and margin."""
 CPI_BOUND = 2.2
 """Cycles per instruction on the LPC1768 at 96 MHz, an upper bound: the flash model below
-gives 2.00-2.05 on the six cases' own instruction streams (it moves with the code's layout,
+gives 2.00-2.08 on the six cases' own instruction streams (it moves with the code's layout,
 by a few hundredths). The model takes every branch to another flash line to miss the
 accelerator's buffers, so the real CPI is lower; a board's cycle counter measures it
 (docs/firmware.md, "On a bench")."""
 CPI_FLOOR = 1.5
-"""A lower bound: the same streams with no wait states give 1.54-1.61 (code in SRAM; the
+"""A lower bound: the same streams with no wait states give 1.54-1.59 (code in SRAM; the
 integer estimator's long multiplies and divisions take more cycles than the soft float's
 adds and shifts did, which gave 1.32-1.48)."""
 INSTRUCTIONS_PER_COUNT = 5
