@@ -181,7 +181,7 @@ def test_the_count_loop_is_within_20_percent_of_the_tick(bench: measure_budget.B
     reason="with time stamping the worst sample (five edges a wheel, all six wheels refitting) "
     "takes 22,555 instructions, 49,600 cycles at the flash's CPI bound of 2.2: 26 % of the tick "
     "against the 20 % target; the integer estimator, 1,960 instructions a wheel, is 52 % of it: "
-    "see docs/firmware.md, 'The 2 ms budget",
+    "see docs/firmware.md, 'The 2 ms budget'",
 )
 def test_the_worst_sample_is_within_20_percent_of_the_tick(bench: measure_budget.Bench) -> None:
     worst = measure_budget.cycles(bench.worst())
