@@ -37,7 +37,6 @@ static int64_t by_m(int64_t x, int m)
     return ixi_fx_mul_shift(x, ixi_inverse_q28[m], 28);
 }
 
-
 /* a + b, saturated (the fit's terms can be large where its events cluster). */
 static int64_t add(int64_t a, int64_t b)
 {
@@ -50,23 +49,11 @@ static int64_t add(int64_t a, int64_t b)
     return a + b;
 }
 
-static int fits32(int64_t v)
+/* The fit's value at s (Q24, |s| < 128): x(s) in Q26 steps, saturated. */
+static int64_t value_q24(const int64_t *z, int32_t s)
 {
-    return v >= INT32_MIN && v <= INT32_MAX;
+    return add(z[0], ixi_fx_mul_shift(add(z[1], ixi_fx_mul_shift(z[2], s, 24)), s, 24));
 }
-
-/* The fit's value at s (Q`q`, |s| < 2^(31 - q)): x(s) in Q26 steps, saturated. */
-static int64_t value(const int64_t *z, int32_t s, int q)
-{
-    if (fits32(z[0]) && fits32(z[1]) && fits32(z[2]) && q == 30) {
-        /* the usual fit on its own events: every term below 2^63, no saturation */
-        const int64_t half = (int64_t)1 << 29;
-        const int64_t inner = z[1] + (((int64_t)(int32_t)z[2] * s + half) >> 30);
-        return z[0] + ((inner * s + half) >> 30);
-    }
-    return add(z[0], ixi_fx_mul_shift(add(z[1], ixi_fx_mul_shift(z[2], s, q)), s, q));
-}
-
 
 static uint64_t magnitude(int64_t v)
 {
@@ -285,12 +272,18 @@ int32_t ixi_estimator_offset(const ixi_estimator *e, uint64_t now, uint32_t tick
         if (e->speed_man == 0) {
             return 0;
         }
-        /* speed age in Q26, capped at half a step */
+        /* speed age in Q26, capped at half a step (a shift past 63: a speed too small to
+         * move it) */
         travelled = (uint64_t)e->speed_man * age;
-        progress = shift <= 0 || (travelled >> shift) >= HALF ? HALF : (int64_t)(travelled >> shift);
+        if (shift >= 64) {
+            progress = 0;
+        } else {
+            progress = shift <= 0 || (travelled >> shift) >= HALF ? HALF
+                                                                   : (int64_t)(travelled >> shift);
+        }
     } else {
         const uint32_t tau = age < e->horizon ? age : e->horizon;
-        progress = direction * value(e->poly.z, sigma_q24(&e->poly, tau), 24);
+        progress = direction * value_q24(e->poly.z, sigma_q24(&e->poly, tau));
         progress = progress > 0 ? (progress < ONE ? progress : ONE) : 0;
         if (e->fit == IXI_FIT_SMOOTH && age > e->horizon) {
             const uint32_t interval = e->horizon > ticks_per_sample ? e->horizon : ticks_per_sample;
