@@ -4,9 +4,10 @@
  * Each is a SISO state-space system x' = A x + B u, y = C x + D u of order <= 3 in its
  * balanced realisation (the same transfer function the engine's kernel runs), in fixed point:
  * the input u an int32 in Q15 wire units (1/32768 of 50 urad), each state an int32 of LSB
- * 2^-state_bits (chosen so that no input can take it past 2^31), A in Q30, B, C and D as
- * int32 mantissas of the shifts IXI_B_SHIFT, IXI_C_SHIFT and IXI_D_SHIFT (coefficients.h, the
- * same for every system: constant shifts), the output y an int64 in 2^-32 % of duty.
+ * 2^-k (k in coefficients.h's comment: no input can take a state past 2^31), A in Q30, B, C
+ * and D as int32 mantissas of the shifts IXI_B_SHIFT, IXI_C_SHIFT and IXI_D_SHIFT
+ * (coefficients.h, the same for every system: constant shifts), the output y an int64 in
+ * 2^-32 % of duty.
  */
 #ifndef IXI_DESIGN_H
 #define IXI_DESIGN_H
@@ -18,7 +19,6 @@
 
 typedef struct ixi_filter_design {
     int order;
-    int state_bits;
     int32_t a[IXI_MAX_ORDER][IXI_MAX_ORDER]; /* Q30 */
     int32_t b[IXI_MAX_ORDER];                /* x_i += b_i u 2^-IXI_B_SHIFT */
     int32_t c[IXI_MAX_ORDER];                /* y += c_i x_i 2^-IXI_C_SHIFT */

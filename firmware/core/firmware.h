@@ -117,6 +117,9 @@ void ixi_fw_receive(ixi_firmware *fw, const uint8_t *data, size_t length);
  * TELEMETRY frame. */
 void ixi_fw_tick(ixi_firmware *fw, const ixi_encoders *encoders);
 
+/* The TELEMETRY message of the firmware's state now, as a sample sends it every fifth time. */
+void ixi_fw_telemetry(const ixi_firmware *fw, ixi_message *message);
+
 /* Up to `capacity` bytes to send, taken off the send buffer; returns how many. */
 size_t ixi_fw_tx_take(ixi_firmware *fw, uint8_t *out, size_t capacity);
 

@@ -116,13 +116,12 @@ static int16_t units_of_q15(int32_t q15)
     return (int16_t)clip(q, -32768, 32767);
 }
 
-static void telemetry(ixi_firmware *fw)
+void ixi_fw_telemetry(const ixi_firmware *fw, ixi_message *m)
 {
-    ixi_message m;
-    ixi_telemetry *t = &m.body.telemetry;
+    ixi_telemetry *t = &m->body.telemetry;
     int w;
-    m.type = IXI_TELEMETRY;
-    m.version = (uint8_t)IXI_PROTOCOL_VERSION;
+    m->type = IXI_TELEMETRY;
+    m->version = (uint8_t)IXI_PROTOCOL_VERSION;
     t->tick = fw->tick;
     t->run_id = fw->run.run_id;
     t->state = fw->state;
@@ -143,6 +142,12 @@ static void telemetry(ixi_firmware *fw)
         /* 0.01 % units, rounded as numpy's rint: within +-5000, as the duty is */
         t->duty[w] = (int16_t)ixi_shift_round_even((int64_t)fw->loop_out.duty_q24[w] * 100, 24);
     }
+}
+
+static void telemetry(ixi_firmware *fw)
+{
+    ixi_message m;
+    ixi_fw_telemetry(fw, &m);
     ixi_fw_send(fw, &m);
 }
 

@@ -250,31 +250,6 @@ static void estimators(ixi_loop *loop, const ixi_encoders *e)
     }
 }
 
-/* A telemetry message of the state after the sample, as tick.c fills it. */
-static void telemetry_of(const ixi_firmware *f, ixi_message *m)
-{
-    ixi_telemetry *t = &m->body.telemetry;
-    int w;
-    m->type = IXI_TELEMETRY;
-    m->version = (uint8_t)IXI_PROTOCOL_VERSION;
-    t->tick = f->tick;
-    t->run_id = f->run.run_id;
-    t->state = f->state;
-    t->error = f->error;
-    t->executed_seq = f->run.executed_seq;
-    t->next_seq = f->run.next_seq;
-    t->buffer_level = (uint16_t)f->queue.level;
-    t->underruns = f->run.underruns;
-    t->crc_errors = f->crc_errors;
-    t->saturated = f->loop_out.saturated;
-    t->flags = 0;
-    for (w = 0; w < IXI_WHEELS; ++w) {
-        t->measured[w] = (int16_t)(f->counts[w] * IXI_UNITS_PER_STEP + 17);
-        t->reference[w] = (int16_t)(f->reference[w] / IXI_Q15_PER_UNIT);
-        t->duty[w] = (int16_t)(f->loop_out.duty_pct[w] * 100.0f);
-    }
-}
-
 /* Time one part: the marks around it delimit it in a trace, the timer inside them. */
 #define PART(name, phase, statement)                                                          \
     do {                                                                                       \
@@ -315,7 +290,7 @@ static void measure(const bench_case *c)
     loop = snapshot.loop;
     ixi_loop_clock(&loop, board.encoders.now);
     PART(c->name, "estimator", estimators(&loop, &board.encoders));
-    telemetry_of(&after, &m);
+    ixi_fw_telemetry(&after, &m);
     PART(c->name, "telemetry-encode", (void)ixi_encode(&m, bytes, sizeof bytes));
 }
 

@@ -203,7 +203,7 @@ def _filter(name: str, system: System, comment: str, bound: float) -> tuple[str,
         f" * z-domain: num {np.array2string(num[0], precision=9)}\n"
         f" *           den {np.array2string(den, precision=9)}\n"
         f" * States in 2^-{state_bits} (bound {bound:.4g} rad). */\n"
-        f"#define {name} {{ {n}, {state_bits}, \\\n"
+        f"#define {name} {{ {n}, \\\n"
         f"    {{{', '.join(rows)}}}, \\\n"
         f"    {_ints(b, 3)}, \\\n"
         f"    {_ints(c, 3)}, \\\n"

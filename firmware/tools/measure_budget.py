@@ -45,7 +45,7 @@ BUDGET_CYCLES = SAMPLE_CYCLES // 5
 """The target: 20 % of the sample (38,400 cycles), the rest for the UART and margin."""
 CPI_BOUND = 2.2
 """Cycles per instruction on the LPC1768 at 96 MHz, an upper bound: the flash model below
-gives 1.99-2.06 on the six cases' own instruction streams (it moves with the code's layout,
+gives 2.00-2.08 on the six cases' own instruction streams (it moves with the code's layout,
 by a few hundredths). The model takes every branch to another flash line to miss the
 accelerator's buffers, so the real CPI is lower; a board's cycle counter measures it
 (docs/firmware.md, "On a bench")."""

@@ -32,7 +32,7 @@ import measure_budget
 VECTORS = dict(gen_vectors.committed())
 QEMU_TIMEOUT_S = 60
 WORST_INSTRUCTIONS = 22_800
-"""The worst sample measured today (22,560 instructions, the fast-reversal case), with a
+"""The worst sample measured today (22,565 instructions, the fast-reversal case), with a
 little room: a change to the core that makes the sample longer fails here and must say so in
 docs/firmware.md's budget table (and raise this)."""
 
@@ -179,7 +179,7 @@ def test_the_count_loop_is_within_20_percent_of_the_tick(bench: measure_budget.B
 @pytest.mark.xfail(
     strict=True,
     reason="with time stamping the worst sample (five edges a wheel, all six wheels refitting) "
-    "takes 22,560 instructions, 49,600 cycles at the flash's CPI bound of 2.2: 26 % of the tick "
+    "takes 22,565 instructions, 49,600 cycles at the flash's CPI bound of 2.2: 26 % of the tick "
     "against the 20 % target; the integer estimator, 1,960 instructions a wheel, is 52 % of it: "
     "see docs/firmware.md, 'The 2 ms budget'",
 )
