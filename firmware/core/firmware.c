@@ -76,15 +76,18 @@ void ixi_fw_send(ixi_firmware *fw, const ixi_message *message)
 {
     uint8_t frame[IXI_MAX_TX_FRAME];
     size_t length = ixi_encode(message, frame, sizeof frame);
-    size_t i;
     if (length == 0 || length > IXI_TX_BYTES - fw->tx_length) {
         ++fw->tx_dropped; /* as a UART with nobody listening would */
         return;
     }
-    for (i = 0; i < length; ++i) {
-        uint32_t at = fw->tx_head + fw->tx_length;
-        fw->tx[at >= IXI_TX_BYTES ? at - IXI_TX_BYTES : at] = frame[i];
-        ++fw->tx_length;
+    {
+        /* into the ring in at most two pieces: up to its end, then from its start */
+        const uint32_t tail = fw->tx_head + fw->tx_length;
+        const uint32_t at = tail >= IXI_TX_BYTES ? tail - IXI_TX_BYTES : tail;
+        const size_t first = length < IXI_TX_BYTES - at ? length : IXI_TX_BYTES - at;
+        memcpy(fw->tx + at, frame, first);
+        memcpy(fw->tx, frame + first, length - first);
+        fw->tx_length += (uint32_t)length;
     }
 }
 

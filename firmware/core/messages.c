@@ -282,6 +282,14 @@ static ixi_decoded refused(uint8_t error, uint8_t type)
 
 ixi_decoded ixi_decode(const uint8_t *encoded, size_t length, ixi_message *message)
 {
+    if (length <= IXI_MAX_ENCODED && memchr(encoded, 0, length) != NULL) {
+        return refused(IXI_E_CRC, 0); /* a delimiter inside: not COBS */
+    }
+    return ixi_decode_delimited(encoded, length, message);
+}
+
+ixi_decoded ixi_decode_delimited(const uint8_t *encoded, size_t length, ixi_message *message)
+{
     uint8_t payload[IXI_MAX_ENCODED];
     int decoded;
     size_t size;
@@ -291,7 +299,7 @@ ixi_decoded ixi_decode(const uint8_t *encoded, size_t length, ixi_message *messa
     if (length > IXI_MAX_ENCODED) {
         return refused(IXI_E_OVERSIZE, 0);
     }
-    decoded = ixi_cobs_decode(encoded, length, payload);
+    decoded = ixi_cobs_decode_delimited(encoded, length, payload);
     if (decoded < 0) {
         return refused(IXI_E_CRC, 0); /* COBS failed: nothing of the frame can be read */
     }

@@ -143,6 +143,10 @@ size_t ixi_cobs_encode(const uint8_t *data, size_t length, uint8_t *out);
  * decoded length, or -1 when the input is not valid COBS. */
 int ixi_cobs_decode(const uint8_t *data, size_t length, uint8_t *out);
 
+/* ixi_cobs_decode of bytes known to hold no 0x00 (a frame the stream decoder split at its
+ * delimiters): the same result without looking for one. */
+int ixi_cobs_decode_delimited(const uint8_t *data, size_t length, uint8_t *out);
+
 /* The body's length of a message of `type` (SETPOINTS: of `count` setpoints); -1 if unknown. */
 int ixi_body_length(uint8_t type, unsigned count);
 
@@ -159,6 +163,9 @@ typedef struct ixi_decoded {
 
 /* Decode one encoded frame (the bytes between two delimiters) into `message`. */
 ixi_decoded ixi_decode(const uint8_t *encoded, size_t length, ixi_message *message);
+
+/* ixi_decode of a frame known to hold no 0x00 (split at its delimiters: ixi_decoder's). */
+ixi_decoded ixi_decode_delimited(const uint8_t *encoded, size_t length, ixi_message *message);
 
 /* Splits a byte stream at its 0x00 delimiters, holding at most IXI_MAX_ENCODED bytes. */
 typedef struct ixi_decoder {

@@ -281,7 +281,7 @@ static void measure(const bench_case *c)
     }
     fw = snapshot;
     PART(c->name, "receive", ixi_fw_receive(&fw, frame, frame_length));
-    PART(c->name, "decode", (void)ixi_decode(frame, frame_length - 1, &decoded));
+    PART(c->name, "decode", (void)ixi_decode_delimited(frame, frame_length - 1, &decoded));
     PART(c->name, "tick", ixi_fw_tick(&fw, &board.encoders));
     loop = snapshot.loop;
     ixi_loop_clock(&loop, board.encoders.now);
