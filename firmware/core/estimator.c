@@ -170,17 +170,26 @@ static int64_t record_crossings(ixi_estimator *e, int32_t from, int32_t to, uint
     const int64_t crossings = direction > 0 ? (int64_t)to - from : (int64_t)from - to;
     const uint64_t span = last - first;
     int64_t j = crossings > CAPACITY ? crossings - CAPACITY : 0;
+    if (crossings <= 64 && span <= 0x3FFFFFFu) {
+        /* Within a sample (always): 32-bit times, the newest event last, `back` gaps before
+         * it; the boundary of the newest is `to` rising, to + 1 falling. */
+        const uint32_t gaps = (uint32_t)crossings - 1u, span32 = (uint32_t)span;
+        uint32_t back = gaps < CAPACITY ? gaps : CAPACITY - 1;
+        int64_t boundary = direction > 0 ? (int64_t)to - back : (int64_t)to + 1 + back;
+        for (;; --back) {
+            const uint64_t time = gaps ? last - (span32 * back + gaps / 2u) / gaps : last;
+            record(e, (int32_t)boundary, time);
+            if (back == 0) {
+                return crossings;
+            }
+            boundary += direction;
+        }
+    }
     for (; j < crossings; ++j) {
-        /* Evenly spaced from the first edge to the last, counted back from the last: on the
-         * 32-bit divider whenever the span allows (always, within one sample). */
+        /* Evenly spaced from the first edge to the last, counted back from the last. */
         const uint64_t back = (uint64_t)(crossings - 1 - j);
         const uint64_t gaps = (uint64_t)(crossings - 1);
-        uint64_t time = last;
-        if (gaps && span <= 0x3FFFFFFu && gaps < 64) {
-            time = last - ((uint32_t)(span * back) + (uint32_t)(gaps / 2)) / (uint32_t)gaps;
-        } else if (gaps) {
-            time = last - (span * back + gaps / 2) / gaps;
-        }
+        const uint64_t time = gaps ? last - (span * back + gaps / 2) / gaps : last;
         record(e, (int32_t)(direction > 0 ? (int64_t)from + j + 1 : (int64_t)from - j), time);
     }
     return crossings;

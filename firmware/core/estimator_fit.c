@@ -14,8 +14,15 @@ const int32_t ixi_inverse_q28[CAPACITY + 1] = {0, 268435456, 134217728, 89478485
  * below its bound. */
 static int32_t steps_from(int32_t b, int32_t b_ref)
 {
-    const int64_t d = (int64_t)b - b_ref;
-    return (int32_t)(d > 4096 ? 4096 : (d < -4096 ? -4096 : d));
+    /* in 32 bits: the difference modulo 2^32, within +-4096 exactly when the true one is */
+    const uint32_t d = (uint32_t)b - (uint32_t)b_ref;
+    if (d <= 4096u) {
+        return (int32_t)d;
+    }
+    if (0u - d <= 4096u) {
+        return -(int32_t)(0u - d);
+    }
+    return b > b_ref ? 4096 : -4096;
 }
 
 /* The events' scaled times s_i (Q30) and the shift that made them: |s| < 1, max |s| >= 1/2. */
@@ -80,6 +87,38 @@ static int scaled_times(const ixi_estimator *e, int m, int32_t *s, int32_t *x, i
     return shift;
 }
 
+/* The squared residuals' sum of the fit a0 + a1 s + a2 q2 (Q52 steps^2), in the orthogonal
+ * basis, where they are cheapest. Beyond 1/16 step a residual fails every residual test (0.02
+ * step RMS at most): clipped there, the squares stay small. `near`: every |x| <= 8 steps. */
+static int64_t misses(const int32_t *x, const int32_t *s, const int32_t *q2, int m, int64_t a0,
+                      int64_t a1, int64_t a2, int near)
+{
+    const int64_t half = (int64_t)1 << 29, most = (int64_t)1 << 22;
+    int64_t acc = 0;
+    int i;
+    if (near && a1 > INT32_MIN && a1 <= INT32_MAX && a2 > INT32_MIN && a2 <= INT32_MAX) {
+        /* The usual fit: |x ONE - a0| <= 2^30 in 32 bits, the products in one 64-bit sum
+         * rounded once (|sum| < 2^60 + 2^61 + 2^62), two SMLALs an event. */
+        const int32_t minus_a1 = -(int32_t)a1, minus_a2 = -(int32_t)a2, a0_32 = (int32_t)a0;
+        for (i = 0; i < m; ++i) {
+            int64_t miss = (int64_t)(x[i] * ONE - a0_32) * ((int64_t)1 << 30) + half;
+            miss += (int64_t)minus_a1 * s[i];
+            miss += (int64_t)minus_a2 * q2[i];
+            miss >>= 30;
+            miss = miss > most ? most : (miss < -most ? -most : miss);
+            acc += (int64_t)(int32_t)miss * (int32_t)miss;
+        }
+        return acc;
+    }
+    for (i = 0; i < m; ++i) {
+        int64_t miss = (int64_t)x[i] * ONE - a0 - ixi_fx_mul_shift(a1, s[i], 30) -
+                       ixi_fx_mul_shift(a2, q2[i], 30);
+        miss = miss > most ? most : (miss < -most ? -most : miss);
+        acc += (int64_t)(int32_t)miss * (int32_t)miss;
+    }
+    return acc;
+}
+
 /* Least squares of order min(2, m - 1) through the newest `m` events (thesis eq. 8.3), on
  * the scaled times s, by Gram-Schmidt: the basis 1, q1 = s (centred: its mean is a rounding
  * residue of 2^-30), q2 = s^2 - mean(s^2) - beta s (orthogonal to both), the coefficients
@@ -90,9 +129,10 @@ static int scaled_times(const ixi_estimator *e, int m, int32_t *s, int32_t *x, i
 void ixi_estimator_fit(const ixi_estimator *e, int m, ixi_fit_result *r)
 {
     int32_t s[CAPACITY], x[CAPACITY], sq[CAPACITY], q2[CAPACITY];
-    int64_t s2 = 0, s3 = 0, sx = 0, xs = 0, xq2 = 0, p2 = 0, a0, a1, a2 = 0, mean_sq = 0, beta = 0;
+    int64_t s2 = 0, s3 = 0, xs = 0, xq2 = 0, p2 = 0, a0, a1, a2 = 0, mean_sq = 0, beta = 0;
     const int64_t tiny = (int64_t)m << 20; /* 2^-40 m in Q60 */
-    int i, shift;
+    int32_t sx = 0;
+    int i, shift, near = 1;
     r->ok = 0;
     r->misses = -1;
     if (m < 2) {
@@ -109,12 +149,13 @@ void ixi_estimator_fit(const ixi_estimator *e, int m, ixi_fit_result *r)
         s3 += (int64_t)sq[i] * s[i];
         sx += x[i];
         xs += (int64_t)x[i] * s[i];
+        near = near && x[i] >= -8 && x[i] <= 8;
     }
     if (!(s2 >= tiny)) {
         return;
     }
     /* a0 = mean x, a1 = <x, s> / <s, s> (Q26 steps); |sx| <= 20: one 32-bit multiply */
-    a0 = ((int64_t)(int32_t)sx * ixi_inverse_q28[m] + 2) >> 2;
+    a0 = ((int64_t)sx * ixi_inverse_q28[m] + 2) >> 2;
     a1 = ixi_fx_quotient(xs, s2, 56);
     if (m > 2) {
         /* Q30, < 1: S2 in Q28 (below 2^31) over m */
@@ -140,23 +181,6 @@ void ixi_estimator_fit(const ixi_estimator *e, int m, ixi_fit_result *r)
     r->poly.m = (uint8_t)m;
     r->ok = 1;
     if (m > 3) {
-        /* The misses in the orthogonal basis, where they are cheapest. Beyond 1/16 step one
-         * fails every residual test (0.02 step RMS at most): clipped, the squares stay small. */
-        const int narrow = a1 >= INT32_MIN && a1 <= INT32_MAX && a2 >= INT32_MIN && a2 <= INT32_MAX;
-        int64_t acc = 0;
-        for (i = 0; i < m; ++i) {
-            const int64_t half = (int64_t)1 << 29;
-            /* the usual fit's coefficients are int32: one SMULL each */
-            int64_t miss = (int64_t)x[i] * ONE - a0 -
-                           (narrow ? ((int64_t)(int32_t)a1 * s[i] + half) >> 30
-                                   : ixi_fx_mul_shift(a1, s[i], 30)) -
-                           (narrow ? ((int64_t)(int32_t)a2 * q2[i] + half) >> 30
-                                   : ixi_fx_mul_shift(a2, q2[i], 30));
-            int32_t clipped;
-            miss = miss > (1 << 22) ? (1 << 22) : (miss < -(1 << 22) ? -(1 << 22) : miss);
-            clipped = (int32_t)miss;
-            acc += (int64_t)clipped * clipped;
-        }
-        r->misses = acc;
+        r->misses = misses(x, s, q2, m, a0, a1, a2, near);
     }
 }

@@ -30,7 +30,7 @@ int64_t ixi_fx_shift_wide(int64_t x, int s)
         return s > 62 ? 0 : (x + ((int64_t)1 << (s - 1))) >> s;
     }
     if (s < 0) {
-        const int bits = ixi_fx_bits(x < 0 ? (uint64_t)-x : (uint64_t)x);
+        const int bits = ixi_fx_bits(x < 0 ? 0u - (uint64_t)x : (uint64_t)x);
         if (bits - s > 63) {
             return x < 0 ? -INT64_MAX : (x > 0 ? INT64_MAX : 0);
         }
@@ -76,7 +76,7 @@ static uint32_t normalised(uint64_t x, int *e)
 
 int64_t ixi_fx_quotient(int64_t num, int64_t den, int shift)
 {
-    int en, ed;
+    int en, ed, s;
     uint32_t n, d, q;
     int64_t result;
     if (num == 0 || den <= 0) {
@@ -87,7 +87,14 @@ int64_t ixi_fx_quotient(int64_t num, int64_t den, int shift)
     /* n / d in [1/2, 2) as q 2^-31: the high word n / 2 < d, so the quotient fits. */
     q = ixi_fx_div64_32((uint64_t)n << 31, d);
     /* num / den = (n 2^-en) / (d 2^-ed) = q 2^(ed - en - 31) */
-    result = ixi_fx_shift((int64_t)q, 31 + en - ed - shift);
+    s = 31 + en - ed - shift;
+    if (s > 0) {
+        /* q 2^-s to nearest in 32 bits: the bit below the kept ones rounds (0 past 2^-32) */
+        const uint32_t t = s <= 32 ? q >> (s - 1) : 0;
+        result = (int64_t)((t >> 1) + (t & 1u));
+    } else {
+        result = ixi_fx_shift((int64_t)q, s);
+    }
     return num < 0 ? -result : result;
 }
 

@@ -22,8 +22,8 @@ static inline int64_t ixi_fx_shift(int64_t x, int s)
     if (s > 0 && s <= 62) {
         return (x + ((int64_t)1 << (s - 1))) >> s;
     }
-    if (s < 0 && s > -32 && x > -(INT64_MAX >> -s) && x < (INT64_MAX >> -s)) {
-        return x * ((int64_t)1 << -s); /* a left shift that cannot overflow */
+    if (s < 0 && s > -32 && x >= INT32_MIN && x <= INT32_MAX) {
+        return x * ((int64_t)1 << -s); /* below 2^62: a left shift that cannot overflow */
     }
     return s == 0 ? x : ixi_fx_shift_wide(x, s);
 }
