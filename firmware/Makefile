@@ -33,15 +33,16 @@ HOST_FLAGS := -O2 -fPIC -shared -fvisibility=hidden -DIXI_QUEUE_MAX=65535
 ASAN_FLAGS := -O1 -g -fPIC -shared -fvisibility=hidden -DIXI_QUEUE_MAX=65535 -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 
 # The Cortex-M3 builds (Debian's gcc-arm-none-eabi, newlib for memcpy and memset; no heap:
-# nothing defines _sbrk). -O3: flash is plentiful (64 KB allowed) and time is not: the sample
-# takes about 10 % fewer instructions than at -O2 (docs/firmware.md, "The 2 ms budget"). Soft
-# float (no FPU), libgcc's, for the little float left outside the loops.
+# nothing defines _sbrk). -O3 -flto -funroll-loops: flash is plentiful (64 KB allowed) and time
+# is not: the sample takes about 14 % fewer instructions than at -O3 alone, 23 % fewer than at
+# -O2 (docs/firmware.md, "The 2 ms budget"). Soft float (no FPU), libgcc's, for the little float
+# left outside the loops.
 ARM_CC ?= arm-none-eabi-gcc
 ARM_OBJCOPY ?= arm-none-eabi-objcopy
 ARM_SIZE ?= arm-none-eabi-size
 QEMU ?= qemu-system-arm
 PYTHON3 ?= python3
-ARM_FLAGS := -mcpu=cortex-m3 -mthumb -mfloat-abi=soft -O3 -g -ffunction-sections -fdata-sections -nostartfiles -Wl,--gc-sections
+ARM_FLAGS := -mcpu=cortex-m3 -mthumb -mfloat-abi=soft -O3 -flto -funroll-loops -g -ffunction-sections -fdata-sections -nostartfiles -Wl,--gc-sections
 ARM_LIBS := -lm
 M3_SOURCES := m3/startup.c m3/semihost.c m3/replay.c m3/bench.c m3/main.c
 M3_LDSCRIPT := m3/lm3s6965.ld

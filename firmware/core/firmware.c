@@ -167,11 +167,28 @@ static void begin(ixi_firmware *fw, uint16_t run_id, uint32_t total)
     ack(fw, IXI_BEGIN);
 }
 
+/* Every one of the `count` values within the wheels' range (one unsigned compare each: a
+ * value below the low limit wraps past the range's width). */
+static int within_limits(const ixi_firmware *fw, const int16_t *values, size_t count)
+{
+    const uint32_t lo = (uint32_t)fw->limit_lo_units;
+    const uint32_t width = (uint32_t)fw->limit_hi_units - lo;
+    size_t i;
+    if (fw->limit_hi_units < fw->limit_lo_units) {
+        return count == 0;
+    }
+    for (i = 0; i < count; ++i) {
+        if ((uint32_t)(int32_t)values[i] - lo > width) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
 static void setpoints(ixi_firmware *fw, const ixi_setpoints *s)
 {
     ixi_run *run = &fw->run;
-    uint32_t skip, fresh, i;
-    int w;
+    uint32_t skip, fresh;
     if (fw->state != IXI_LOADING && fw->state != IXI_RUNNING) {
         nak(fw, IXI_SETPOINTS, IXI_E_BAD_STATE);
         return;
@@ -184,13 +201,9 @@ static void setpoints(ixi_firmware *fw, const ixi_setpoints *s)
         nak(fw, IXI_SETPOINTS, IXI_E_GAP); /* a frame before it was lost */
         return;
     }
-    for (i = 0; i < s->count; ++i) {
-        for (w = 0; w < IXI_WHEELS; ++w) {
-            if (s->values[i][w] < fw->limit_lo_units || s->values[i][w] > fw->limit_hi_units) {
-                nak(fw, IXI_SETPOINTS, IXI_E_SETPOINT_RANGE);
-                return;
-            }
-        }
+    if (!within_limits(fw, &s->values[0][0], (size_t)s->count * IXI_WHEELS)) {
+        nak(fw, IXI_SETPOINTS, IXI_E_SETPOINT_RANGE);
+        return;
     }
     if ((uint64_t)s->first_seq + s->count > run->total) {
         nak(fw, IXI_SETPOINTS, IXI_E_SETPOINT_RANGE);
@@ -204,8 +217,8 @@ static void setpoints(ixi_firmware *fw, const ixi_setpoints *s)
         nak(fw, IXI_SETPOINTS, IXI_E_BUFFER_FULL);
         return;
     }
-    for (i = 0; i < fresh; ++i) {
-        ixi_queue_push(&fw->queue, s->values[skip + i]);
+    if (fresh > 0) {
+        ixi_queue_push_many(&fw->queue, s->values + skip, fresh);
     }
     run->next_seq += fresh;
     ack(fw, IXI_SETPOINTS);

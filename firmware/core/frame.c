@@ -13,23 +13,24 @@
 
 uint16_t ixi_crc16(const uint8_t *data, size_t length)
 {
-    /* Four bytes a step (crc_tables.h): the register's two bytes fold into the first two of
-     * the message, and the four bytes go through their tables independently, instead of
-     * through four dependent byte steps. */
+    /* Four bytes a step (crc_tables.h), the register kept byte-swapped: its first byte (the
+     * high one of the CRC) is then the word's first, and one XOR folds it into the message;
+     * the four bytes go through their tables independently. */
     const uint16_t *const t0 = ixi_crc_tables[0], *const t1 = ixi_crc_tables[1];
     const uint16_t *const t2 = ixi_crc_tables[2], *const t3 = ixi_crc_tables[3];
     uint32_t crc = 0xFFFFu;
     size_t words = length >> 2, rest = length & 3u;
     for (; words > 0; --words) {
-        const uint32_t high = (crc >> 8) ^ data[0], low = (crc & 0xFFu) ^ data[1];
-        crc = (uint32_t)t3[high] ^ t2[low] ^ t1[data[2]] ^ t0[data[3]];
+        /* the four bytes as a little-endian word, in any host's byte order */
+        const uint32_t x = ((uint32_t)data[0] | (uint32_t)data[1] << 8 |
+                            (uint32_t)data[2] << 16 | (uint32_t)data[3] << 24) ^ crc;
+        crc = (uint32_t)t3[x & 0xFFu] ^ t2[(x >> 8) & 0xFFu] ^ t1[(x >> 16) & 0xFFu] ^ t0[x >> 24];
         data += 4;
     }
-    /* 32 bits wide: the bits above 16 are never read (the index takes bits 8-15). */
     for (; rest > 0; --rest) {
-        crc = (crc << 8) ^ t0[((crc >> 8) ^ *data++) & 0xFFu];
+        crc = (crc >> 8) ^ t0[(crc ^ *data++) & 0xFFu];
     }
-    return (uint16_t)crc;
+    return (uint16_t)(((crc & 0xFFu) << 8) | (crc >> 8));
 }
 
 size_t ixi_cobs_encode(const uint8_t *data, size_t length, uint8_t *out)
@@ -97,6 +98,28 @@ void ixi_decoder_reset(ixi_decoder *decoder)
     decoder->overflowed = 0;
 }
 
+/* Copy `in` to `out` up to its first zero byte or `length` bytes, whichever comes first;
+ * returns the bytes copied. A word at a time while no byte of it is zero (the test is exact:
+ * (w - 0x01010101) & ~w & 0x80808080 is nonzero exactly when some byte of w is). */
+static size_t copy_to_zero(uint8_t *out, const uint8_t *in, size_t length)
+{
+    size_t n = 0;
+    while (length - n >= 4) {
+        uint32_t w; /* the bytes' order in it does not matter: they are tested and stored */
+        memcpy(&w, in + n, 4);
+        if ((w - 0x01010101u) & ~w & 0x80808080u) {
+            break;
+        }
+        memcpy(out + n, &w, 4);
+        n += 4;
+    }
+    while (n < length && in[n] != 0) {
+        out[n] = in[n];
+        ++n;
+    }
+    return n;
+}
+
 size_t ixi_decoder_take(ixi_decoder *decoder, const uint8_t *data, size_t length)
 {
     const uint8_t *p = data;
@@ -105,10 +128,7 @@ size_t ixi_decoder_take(ixi_decoder *decoder, const uint8_t *data, size_t length
         uint8_t *out = decoder->buffer + decoder->length;
         const size_t room = (size_t)IXI_MAX_ENCODED - decoder->length;
         const size_t span = length < room ? length : room;
-        /* newlib's memchr and memcpy go a word at a time */
-        const uint8_t *const zero = (const uint8_t *)memchr(p, 0, span);
-        const size_t taken = zero ? (size_t)(zero - p) : span;
-        memcpy(out, p, taken);
+        const size_t taken = copy_to_zero(out, p, span);
         p += taken;
         decoder->length = (uint16_t)(decoder->length + taken);
         if (p == end || *p == 0) {

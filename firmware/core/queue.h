@@ -28,8 +28,9 @@ void ixi_queue_init(ixi_queue *queue, uint32_t capacity);
 void ixi_queue_clear(ixi_queue *queue);
 /* Room for `count` more? */
 int ixi_queue_fits(const ixi_queue *queue, uint32_t count);
-/* Append one setpoint (the caller checked the room). */
-void ixi_queue_push(ixi_queue *queue, const int16_t *setpoint);
+/* Append `count` setpoints (the caller checked the room). */
+void ixi_queue_push_many(ixi_queue *queue, const int16_t (*setpoints)[IXI_WHEELS],
+                         uint32_t count);
 /* Take the oldest into `setpoint`; 0 when empty. */
 int ixi_queue_pop(ixi_queue *queue, int16_t *setpoint);
 
