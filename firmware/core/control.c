@@ -73,27 +73,41 @@ void ixi_loop_clock(ixi_loop *loop, uint32_t now)
 
 /* y = C x + D u (in 2^-32 %), then x = A x + B u: 64-bit products of 32-bit operands (the
  * Cortex-M3's SMULL and SMLAL), each sum rounded once. No state can leave int32 (the design's
- * bound); the clip is for a design that would break that promise. */
-static int64_t filter_step(const ixi_filter_design *d, int32_t *x, int32_t u)
+ * bound); the clip is for a design that would break that promise. `order` is d->order, a
+ * constant where the callers below inline it, so that the loops unroll. */
+static inline int64_t filter_order(const ixi_filter_design *d, int32_t *x, int32_t u, int order)
 {
     int32_t next[IXI_MAX_ORDER];
     int64_t y = 0;
     int i, j;
-    for (i = 0; i < d->order; ++i) {
+    for (i = 0; i < order; ++i) {
         y += (int64_t)d->c[i] * x[i];
     }
     y = scaled(y, IXI_C_SHIFT) + scaled((int64_t)d->d * u, IXI_D_SHIFT);
-    for (i = 0; i < d->order; ++i) {
+    for (i = 0; i < order; ++i) {
         int64_t acc = 0;
-        for (j = 0; j < d->order; ++j) {
+        for (j = 0; j < order; ++j) {
             acc += (int64_t)d->a[i][j] * x[j];
         }
         next[i] = clip32(scaled(acc, 30) + scaled((int64_t)d->b[i] * u, IXI_B_SHIFT));
     }
-    for (i = 0; i < d->order; ++i) {
+    for (i = 0; i < order; ++i) {
         x[i] = next[i];
     }
     return y;
+}
+
+/* The designs are of order 2 (the controller) and 3 (the feedforwards): those two unrolled. */
+static int64_t filter_step(const ixi_filter_design *d, int32_t *x, int32_t u)
+{
+    switch (d->order) {
+    case 2:
+        return filter_order(d, x, u, 2);
+    case 3:
+        return filter_order(d, x, u, 3);
+    default:
+        return filter_order(d, x, u, d->order);
+    }
 }
 
 /* A capture time of this sample's interval on the extended clock. */

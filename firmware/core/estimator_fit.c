@@ -32,7 +32,8 @@ static int scaled_times(const ixi_estimator *e, int m, int32_t *s, int32_t *x, i
     int i, k = ixi_estimator_newest(e), shift;
     const uint64_t t_ref = e->event_t[k];
     const int32_t b_ref = e->event_b[k];
-    int32_t c32[CAPACITY], sum32 = 0, spread32 = 0;
+    int32_t c32[CAPACITY], sum32 = 0;
+    uint32_t spread32 = 0;
     for (i = 0; i < m; ++i) {
         /* Each event within 2^26 ticks before the newest (1,400 samples), the usual window:
          * |m d - sum| < 2^30, all in 32 bits. (A capture timer gone wrong can put an event
@@ -49,13 +50,13 @@ static int scaled_times(const ixi_estimator *e, int m, int32_t *s, int32_t *x, i
     if (i == m) {
         for (i = 0; i < m; ++i) {
             c32[i] = m * c32[i] - sum32;
-            spread32 = c32[i] > spread32 ? c32[i] : (-c32[i] > spread32 ? -c32[i] : spread32);
+            spread32 |= (uint32_t)(c32[i] < 0 ? -c32[i] : c32[i]); /* the largest's bits */
         }
         *sum = sum32;
         if (spread32 == 0) {
             return -128;
         }
-        shift = ixi_fx_bits((uint32_t)spread32) - 30; /* <= 0 */
+        shift = ixi_fx_bits(spread32) - 30; /* <= 0 */
         for (i = 0; i < m; ++i) {
             s[i] = c32[i] * ((int32_t)1 << -shift);
         }
@@ -132,7 +133,8 @@ void ixi_estimator_fit(const ixi_estimator *e, int m, ixi_fit_result *r)
     int64_t s2 = 0, s3 = 0, xs = 0, xq2 = 0, p2 = 0, a0, a1, a2 = 0, mean_sq = 0, beta = 0;
     const int64_t tiny = (int64_t)m << 20; /* 2^-40 m in Q60 */
     int32_t sx = 0;
-    int i, shift, near = 1;
+    int i, shift;
+    uint32_t far = 0;
     r->ok = 0;
     r->misses = -1;
     if (m < 2) {
@@ -149,7 +151,7 @@ void ixi_estimator_fit(const ixi_estimator *e, int m, ixi_fit_result *r)
         s3 += (int64_t)sq[i] * s[i];
         sx += x[i];
         xs += (int64_t)x[i] * s[i];
-        near = near && x[i] >= -8 && x[i] <= 8;
+        far |= (uint32_t)x[i] + 8u > 16u; /* |x| > 8 */
     }
     if (!(s2 >= tiny)) {
         return;
@@ -181,6 +183,6 @@ void ixi_estimator_fit(const ixi_estimator *e, int m, ixi_fit_result *r)
     r->poly.m = (uint8_t)m;
     r->ok = 1;
     if (m > 3) {
-        r->misses = misses(x, s, q2, m, a0, a1, a2, near);
+        r->misses = misses(x, s, q2, m, a0, a1, a2, !far);
     }
 }
