@@ -105,9 +105,15 @@ static int64_t misses(const int32_t *x, const int32_t *s, const int32_t *q2, int
             int64_t miss = (int64_t)(x[i] * ONE - a0_32) * ((int64_t)1 << 30) + half;
             miss += (int64_t)minus_a1 * s[i];
             miss += (int64_t)minus_a2 * q2[i];
-            miss >>= 30;
-            miss = miss > most ? most : (miss < -most ? -most : miss);
-            acc += (int64_t)(int32_t)miss * (int32_t)miss;
+            {
+                /* |miss| < 2^22 exactly when the sum's high word is within +-2^20: then its
+                 * bits 30-61 are the miss; past it, the clip (2^22 either side) */
+                const int32_t high = (int32_t)(miss >> 32);
+                const int32_t clipped = (uint32_t)high + (1u << 20) < (1u << 21)
+                                            ? (int32_t)(miss >> 30)
+                                            : (high < 0 ? -(1 << 22) : (1 << 22));
+                acc += (int64_t)clipped * clipped;
+            }
         }
         return acc;
     }

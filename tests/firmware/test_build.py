@@ -105,6 +105,20 @@ def test_coefficients_h_is_current_with_engine_control() -> None:
     )
 
 
+def test_crc_tables_h_is_current_with_its_generator() -> None:
+    """The slicing tables are generated (tools/gen_crc_tables.py) and checked against a bitwise
+    CRC there; the C CRC itself is held against the Python reference in test_frames.py."""
+    path = FIRMWARE / "tools" / "gen_crc_tables.py"
+    spec = importlib.util.spec_from_file_location("gen_crc_tables", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    committed = (FIRMWARE / "core" / "crc_tables.h").read_text(encoding="utf-8")
+    assert committed == module.header(), (
+        "firmware/core/crc_tables.h is stale: run .venv/bin/python firmware/tools/gen_crc_tables.py"
+    )
+
+
 def test_the_makefile_builds_with_gcc(tmp_path: Path) -> None:
     if shutil.which("make") is None:
         pytest.skip("make is not installed")

@@ -31,10 +31,10 @@ import measure_budget
 
 VECTORS = dict(gen_vectors.committed())
 QEMU_TIMEOUT_S = 60
-WORST_INSTRUCTIONS = 22_800
-"""The worst sample measured today (22,565 instructions, the fast-reversal case), with a
-little room: a change to the core that makes the sample longer fails here and must say so in
-docs/firmware.md's budget table (and raise this)."""
+WORST_INSTRUCTIONS = 17_200
+"""The worst sample measured today (17,010 instructions, the fast case), with a little room: a
+change to the core that makes the sample longer fails here and must say so in docs/firmware.md's
+budget table (and raise this, up to 17,454: 20 % of the tick at the CPI bound of 2.2)."""
 
 
 def _replay(qemu: str, image: Path, pairs: list[tuple[Path, str]], folder: Path) -> tuple[int, str]:
@@ -176,14 +176,9 @@ def test_the_count_loop_is_within_20_percent_of_the_tick(bench: measure_budget.B
     )
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="with time stamping the worst sample (five edges a wheel, all six wheels refitting) "
-    "takes 22,565 instructions, 49,600 cycles at the flash's CPI bound of 2.2: 26 % of the tick "
-    "against the 20 % target; the integer estimator, 1,960 instructions a wheel, is 52 % of it: "
-    "see docs/firmware.md, 'The 2 ms budget'",
-)
 def test_the_worst_sample_is_within_20_percent_of_the_tick(bench: measure_budget.Bench) -> None:
+    """Time stamping on, every wheel crossing five edges after a turn and refitting, a full
+    SETPOINTS frame in and telemetry out: within the target at the flash's CPI bound."""
     worst = measure_budget.cycles(bench.worst())
     assert worst <= measure_budget.BUDGET_CYCLES, (
         f"{bench.worst_case()}: {bench.worst():,} instructions, {worst:,} cycles at CPI "
