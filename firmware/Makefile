@@ -34,7 +34,7 @@ ASAN_FLAGS := -O1 -g -fPIC -shared -fvisibility=hidden -DIXI_QUEUE_MAX=65535 -fs
 
 # The Cortex-M3 builds (Debian's gcc-arm-none-eabi, newlib for memcpy and memset; no heap:
 # nothing defines _sbrk). -O3 -flto -funroll-loops: flash is plentiful (64 KB allowed) and time
-# is not: the sample takes about 14 % fewer instructions than at -O3 alone, 23 % fewer than at
+# is not: the worst sample takes 3.5 % fewer instructions than at -O3 alone, 10 % fewer than at
 # -O2 (docs/firmware.md, "The 2 ms budget"). Soft float (no FPU), libgcc's, for the little float
 # left outside the loops.
 ARM_CC ?= arm-none-eabi-gcc

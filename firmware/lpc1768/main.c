@@ -1,8 +1,9 @@
 /*
  * The IXI-Play firmware on the MBED LPC1768: power up, then one ixi_service every 2 ms.
  *
- * Build options (-D): IXI_BOARD_TIMESTAMPING (0: feed back the encoder count; 1: the
- * chapter-8 estimate, which the 2 ms budget cannot afford yet, docs/firmware.md),
+ * Build options (-D): IXI_BOARD_TIMESTAMPING (0: feed back the encoder count, as the review's
+ * loop does by default; 1: the chapter-8 estimate; both within the 2 ms budget's target,
+ * docs/firmware.md),
  * IXI_BOARD_PLANT (0 integrating, 1 identified: whose feedforward).
  */
 #include <string.h>
