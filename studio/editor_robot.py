@@ -39,17 +39,26 @@ class EditorRobot:
     def ports(self) -> list[str]:
         return [TWIN, *(p["device"] for p in RobotControl.ports())]
 
+    # After a command the state is announced even if it equals the last one announced: a link
+    # lost without an event (its telemetry just stopped) left that one stale.
+
     def connect(self, port: str) -> None:
-        self.robot.connect(port)
-        self._announce()
+        try:
+            self.robot.connect(port)
+        finally:
+            self._announce(always=True)
 
     def disconnect(self) -> None:
-        self.robot.disconnect()
-        self._announce()
+        try:
+            self.robot.disconnect()
+        finally:
+            self._announce(always=True)
 
     def play(self, name: str, sha256: str) -> None:
-        self.robot.play(name, sha256)
-        self._announce()
+        try:
+            self.robot.play(name, sha256)
+        finally:
+            self._announce(always=True)
 
     def stop(self) -> None:
         self.robot.stop()
@@ -75,11 +84,11 @@ class EditorRobot:
         t_s = max(0, sample.executed_seq - run.approach_setpoints) / CONTROL_RATE_HZ
         self._emit(Telemetry(motion=run.motion, t_s=t_s, angles_rad=sample.measured_rad))
 
-    def _announce(self, status: RobotStatus | None = None) -> None:
+    def _announce(self, status: RobotStatus | None = None, always: bool = False) -> None:
         state = _state_of(self.robot.status() if status is None else status)
         with self._lock:
             changed, self._last = state != self._last, state
-        if changed:
+        if changed or always:
             self._emit(state)
 
     def _emit(self, event: RobotEvent) -> None:

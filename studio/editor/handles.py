@@ -27,6 +27,19 @@ def set_value(handle: Any, value: object) -> None:
     handle.value = value
 
 
+def push_value(handle: Any, value: object) -> None:
+    """``handle.value = value``, sent to the browser even when the server holds that value
+    already. viser skips an assignment equal to the server's copy, which is the last value the
+    browser *sent*; but a value the server sent while the person was typing can cross theirs on
+    the wire, and the page then shows the server's old value while both ends hold the typed
+    one. After an edit, the fields are pushed: the page shows the motion whichever way it went."""
+    unchanged = handle.value == value
+    set_value(handle, value)
+    if unchanged:
+        # viser's own update message for one property: what its setter sends on a change
+        handle._queue_update("value", handle.value)
+
+
 class Inbox:
     """One thread that runs a tab's actions in the order they were posted."""
 

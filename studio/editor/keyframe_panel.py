@@ -11,7 +11,7 @@ import numpy.typing as npt
 import viser
 
 from engine.motion import Interpolation, Motion
-from studio.editor.handles import Inbox, set_value
+from studio.editor.handles import Inbox, push_value, set_value
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -86,8 +86,11 @@ class KeyframePanel:
         for name, button in self.buttons.items():
             inbox.on_click(button, actions[name])
 
-    def show(self, motion: Motion, selected: int | None) -> None:
-        """The list and the selected keyframe's values; call it inside ``atomic()``."""
+    def show(self, motion: Motion, selected: int | None, push: bool = False) -> None:
+        """The list and the selected keyframe's values; call it inside ``atomic()``. ``push``:
+        send the values even where the server holds them already (after a person's edit: see
+        `push_value`)."""
+        assign = push_value if push else set_value
         options = tuple(option(k, float(t)) for k, t in enumerate(motion.times_s))
         if tuple(self.pick.options) != options:
             self.pick.options = options
@@ -99,10 +102,10 @@ class KeyframePanel:
         if not has:
             return
         assert selected is not None
-        set_value(self.pick, options[selected])
-        set_value(self.time, float(motion.times_s[selected]))
+        assign(self.pick, options[selected])
+        assign(self.time, float(motion.times_s[selected]))
         self.time.disabled = selected == 0
         values = motion.poses[selected] / TO_POSE
         for (name, _, _), value in zip(FIELDS, values, strict=True):
-            set_value(self.fields[name], round(float(value), 9))
-        set_value(self.kind, motion.interpolations[selected].value)
+            assign(self.fields[name], round(float(value), 9))
+        assign(self.kind, motion.interpolations[selected].value)

@@ -27,6 +27,10 @@ log = logging.getLogger(__name__)
 MEASURED = Style("/measured", tint=(255, 140, 0), opacity=0.5)
 """The robot as its telemetry says it is: orange, over the commanded one."""
 
+POLL_S = 1.0
+"""The panel reads the link's state this often besides its events: a link can be lost with
+no event (its telemetry just stops), and a panel must not wait for one to stop being stale."""
+
 Connection = Literal["disconnected", "connecting", "connected", "lost"]
 Activity = Literal["idle", "playing", "stopped", "estopped", "fault"]
 
@@ -127,6 +131,8 @@ class RobotPanel:
         on_stop: Callable[[], None],
     ) -> None:
         self.enabled, self.geometry = robot is not None, geometry
+        self._robot = robot
+        self._polled_s = float("-inf")
         self.state: RobotState | None = None
         self.dirty = True
         self._telemetry: Telemetry | None = None
@@ -174,6 +180,19 @@ class RobotPanel:
         )
         self.state, self.dirty = event, True
         return started
+
+    def poll(self, now_s: float) -> None:
+        """Read the link's state if `POLL_S` has passed: a change makes the panel dirty."""
+        if self._robot is None or now_s - self._polled_s < POLL_S:
+            return
+        self._polled_s = now_s
+        try:
+            state = self._robot.state()
+        except Exception as exc:  # the link's own errors: keep what the panel shows
+            log.warning("cannot read the robot's state: %s", exc)
+            return
+        if state != self.state:
+            self.state, self.dirty = state, True
 
     def blocker_of(self, snapshot: Snapshot) -> str | None:
         """Why the motion of ``snapshot`` cannot be played now (`play_blocker`), or None."""

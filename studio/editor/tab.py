@@ -256,6 +256,7 @@ class Tab:
             sample = self.robot_panel.take_telemetry()
             if sample is not None and sample.motion == self.session.name:
                 self.plots.show_measured(sample.t_s, sample.angles_rad)
+            self.robot_panel.poll(now_s)
             if self.robot_panel.dirty and self._snapshot is not None:
                 blocker = self.robot_panel.blocker_of(self._snapshot)
                 self.robot_panel.show(self.context.robot_ports(), blocker)
@@ -317,10 +318,10 @@ class Tab:
         self.session.drag(self.id, phase, k, pose)
 
     def _edited(self, applied: bool) -> None:
-        """After an edit of the selected keyframe: if it was refused, its fields show the
-        motion's values again, not what was typed."""
-        if not applied:
-            self.show_keyframe_fields()
+        """After a person's edit of the selected keyframe: its fields show the motion's values
+        (what was typed, or what the motion kept if it was refused), pushed to the page."""
+        del applied  # either way: the page may show a value the motion does not hold
+        self.show_keyframe_fields()
 
     def _step(self, step: Callable[[], None]) -> None:
         """Undo or redo: the motion it brings back is drawn in full."""
@@ -342,10 +343,9 @@ class Tab:
             self._drawn.pop("motion", None)
 
     def show_keyframe_fields(self) -> None:
-        """The selected keyframe's fields again, as the motion has them."""
+        """The selected keyframe's fields again, as the session's motion has them now."""
         with self._rendering():
-            if self._snapshot is not None:
-                self.keyframes.show(self._snapshot.motion, self.selected)
+            self.keyframes.show(self.session.snapshot().motion, self.selected, push=True)
 
     def show_retime(self, preview: Derived | None) -> None:
         """Show a retime's review in place of the current one (None: back to the current)."""
