@@ -31,10 +31,11 @@ log = logging.getLogger(__name__)
 
 LATENCIES_KEPT = 1000
 """Edit-to-path latencies kept for `Editor.latencies` (the benchmark reads them)."""
-CAMERA_POSITION_MM = (12.0, 235.0, 90.0)
-CAMERA_LOOK_AT_MM = (39.0, 0.0, -16.0)
+CAMERA_POSITION_MM = (18.0, 190.0, 95.0)
+CAMERA_LOOK_AT_MM = (22.0, 0.0, 0.0)
 CAMERA_FOV_RAD = 0.75
-"""The first view: from in front of the robot, a little above, with the ghost beside it."""
+"""The first view: framed on the head and its magnified path, from in front of the robot and
+a little above, the ghost beside it."""
 
 
 @dataclass(frozen=True)

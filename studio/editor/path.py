@@ -55,12 +55,22 @@ def segment_colors(classes: UInt8Array) -> UInt8Array:
 class PathView:
     """The path, the keyframe markers and the click that selects a keyframe."""
 
-    def __init__(self, scene: viser.SceneApi, on_pick: Callable[[int], None]) -> None:
+    def __init__(
+        self,
+        scene: viser.SceneApi,
+        on_pick: Callable[[int], None],
+        name: str = "/path",
+        markers: str = "/keyframes",
+        width_px: float = PATH_WIDTH_PX,
+        marker_radius_mm: float = MARKER_RADIUS_MM,
+    ) -> None:
         """``on_pick(k)`` runs on viser's event loop when keyframe k's marker is clicked: it
-        must only hand the index on."""
+        must only hand the index on. ``name`` and ``markers``: the scene nodes (the magnified
+        path has its own)."""
         self._scene, self._on_pick = scene, on_pick
+        self._name, self._markers_name, self._width_px = name, markers, width_px
         self.line = self._line(np.zeros((1, 2, 3), np.float32), np.zeros((1, 2, 3), np.uint8))
-        self._sphere = meshes.sphere(MARKER_RADIUS_MM, 6, 10)
+        self._sphere = meshes.sphere(marker_radius_mm, 6, 10)
         self._markers: viser.BatchedMeshHandle | None = None
         self._count = 0
 
@@ -68,7 +78,7 @@ class PathView:
         self, points: npt.NDArray[np.float32], colors: UInt8Array
     ) -> viser.LineSegmentsHandle:
         return self._scene.add_line_segments(
-            "/path", points, colors, thickness=PATH_WIDTH_PX, thickness_units="screen"
+            self._name, points, colors, thickness=self._width_px, thickness_units="screen"
         )
 
     def show_path(self, poses: FloatArray, classes: UInt8Array) -> None:
@@ -82,6 +92,16 @@ class PathView:
             return
         self.line.points = points
         self.line.colors = colors
+
+    @property
+    def visible(self) -> bool:
+        return bool(self.line.visible)
+
+    @visible.setter
+    def visible(self, visible: bool) -> None:
+        self.line.visible = visible
+        if self._markers is not None:
+            self._markers.visible = visible
 
     def show_keyframes(self, positions: FloatArray, selected: int | None) -> None:
         """Markers at the keyframes' positions (K, 3) mm, the selected one bigger and blue."""
@@ -97,7 +117,7 @@ class PathView:
             if self._markers is not None:
                 self._markers.remove()
             self._markers = self._scene.add_batched_meshes_simple(
-                "/keyframes",
+                self._markers_name,
                 self._sphere.vertices,
                 self._sphere.faces,
                 batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (count, 1)),

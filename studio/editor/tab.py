@@ -27,23 +27,18 @@ from studio.editor.ghost import Ghost
 from studio.editor.gizmo import GIZMO_SCALE_MM as GIZMO_SCALE_MM  # the tests grab it by this
 from studio.editor.gizmo import add_gizmo, dragged_pose, show_gizmo
 from studio.editor.handles import Inbox
-from studio.editor.header import Header
-from studio.editor.keyframe_panel import KeyframePanel
-from studio.editor.library_panel import LibraryPanel
 from studio.editor.path import PathView
-from studio.editor.robot_panel import RobotEvent, RobotPanel
+from studio.editor.robot_panel import RobotEvent
 from studio.editor.robot_scene import RobotScene, Style, solve
 from studio.editor.session import Session, Snapshot
-from studio.editor.side_panel import SidePanel
-from studio.editor.timeline import TimelinePanel, advance
-from studio.editor.workspace_view import WorkspaceView
+from studio.editor.tab_panels import build_panels
+from studio.editor.timeline import advance
 
 FloatArray = npt.NDArray[np.float64]
 
 PLOT_PERIOD_S = 0.25
 """The charts' playhead moves at most this often: each move resends the charts' data (about
 100 kB), and a line that jumps four times a second reads as moving."""
-MAIN_WIDTH_PX = 380.0
 
 
 class Tab:
@@ -73,7 +68,15 @@ class Tab:
         self._closed = False
         with client.atomic():
             self._build_scene()
-            self._build_gui()
+            p = build_panels(self)
+        self.header, self.timeline, self.keyframes = p.header, p.timeline, p.keyframes
+        self.workspace, self.magnified, self.review, self.plots = (
+            p.workspace,
+            p.magnified,
+            p.review,
+            p.plots,
+        )
+        self.library, self.robot_panel = p.library, p.robot_panel
         self._detach = session.attach(self.render)
         self.render(session.snapshot())
 
@@ -91,75 +94,6 @@ class Tab:
         self.path = PathView(scene, lambda k: self.inbox.post(lambda: self.pick(k)))
         self.gizmo = add_gizmo(scene)
         self.gizmo.on_update(self._on_gizmo)
-
-    def _build_gui(self) -> None:
-        """The panels, top to bottom; each one's inputs go to `Actions` through the inbox."""
-        gui, a, robot = self.client.gui, self.actions, self.context.robot
-        self.header = Header(
-            gui,
-            self.inbox,
-            robot is not None,
-            on_estop=a.estop,
-            on_undo=lambda: self._step(a.undo),
-            on_redo=lambda: self._step(a.redo),
-        )
-        self.timeline = TimelinePanel(gui, self.inbox, self.seek, self.toggle_play, self._set_loop)
-        self.keyframes = self._keyframe_panel(gui)
-        w = self.workspace = WorkspaceView(self.client.scene, gui)
-        for toggle in (w.show_positions, w.show_orientations, w.show_ghost):
-            self.inbox.on_value(toggle, lambda _: self._mark_pose())
-        side = SidePanel(
-            gui,
-            self.inbox,
-            on_make_feasible=lambda: a.make_feasible(self.show_retime),
-            on_timestamping=lambda on: self.session.set_timestamping(on),
-            timestamping=self.session.timestamping,
-            measured=robot is not None,
-        )
-        self.review, self.plots = side.review, side.plots
-        # Docked, not floating: the scene gets the space between the panels, and the robot is
-        # never hidden behind one.
-        gui.main_panel.dock_right()
-        gui.main_panel.set_width(MAIN_WIDTH_PX)
-        self.library = LibraryPanel(
-            gui,
-            self.inbox,
-            on_open=lambda name: self.show_session(a.open(name)),
-            on_new=lambda name: self.show_session(a.new(name)),
-            on_save_as=lambda name: self.show_session(a.save_as(name)),
-            on_import=lambda filename, data: self.show_session(a.import_file(filename, data)),
-            on_export=a.export,
-        )
-        self.robot_panel = RobotPanel(
-            gui,
-            self.client.scene,
-            self.geometry,
-            self.inbox,
-            robot,
-            on_connect=a.connect,
-            on_disconnect=a.disconnect,
-            on_play=lambda: a.play_on_robot(self.robot_panel.blocker_of),
-            on_stop=a.stop,
-        )
-
-    def _keyframe_panel(self, gui: viser.GuiApi) -> KeyframePanel:
-        """The keyframe folder: its edits act on the keyframe selected when they run."""
-        a = self.actions
-        return KeyframePanel(
-            gui,
-            self.inbox,
-            on_pick=self.pick,
-            on_pose=lambda j, value: self._edited(a.set_component(self.selected, j, value)),
-            on_time=lambda t_s: self._edited(a.set_time(self.selected, t_s)),
-            on_kind=lambda kind: self._edited(a.set_interpolation(self.selected, kind)),
-            actions={
-                "Add at playhead": lambda: self.select_after_edit(a.add_keyframe(self.playhead_s)),
-                "Duplicate": lambda: self.select_after_edit(a.duplicate_keyframe(self.selected)),
-                "Delete": lambda: self.select_after_edit(a.delete_keyframe(self.selected)),
-                "Mirror left/right": lambda: self._edited(a.mirror_keyframe(self.selected)),
-                "Mirror whole motion": a.mirror_motion,
-            },
-        )
 
     # --- rendering -----------------------------------------------------------------------
 
@@ -181,6 +115,7 @@ class Tab:
             d = self._retime_preview or snapshot.derived
             if d is not None and d is not self._drawn.get("derived"):
                 self.path.show_path(d.poses, d.classes)
+                self.magnified.show_path(d.poses, d.classes)
                 self._drawn["derived"] = recorded = d
                 self._pose_dirty = True  # the ghost follows the review
                 if d.review is not None and d.review is not self._drawn.get("review"):
@@ -203,6 +138,7 @@ class Tab:
             self.selected = count - 1
         self._drawn["motion"] = motion
         self.path.show_keyframes(motion.poses[:, :3], self.selected)
+        self.magnified.show_keyframes(motion.poses, self.selected)
         self.keyframes.show(motion, self.selected)
         self.timeline.show_motion(motion.duration_s, motion.times_s, motion.loop)
         if motion.loop:
@@ -229,6 +165,7 @@ class Tab:
         t = min(max(self.playhead_s, 0.0), motion.duration_s)
         pose = motion.at_time(t)[0]
         self.robot.show(solve(self.geometry, pose))
+        self.magnified.show_pose(pose)
         self.ghost.show(snapshot, t, bool(self.workspace.show_ghost.value))
         self.workspace.show_studio(self.studio, pose)
         self.timeline.show_time(t, self.playing)
@@ -279,7 +216,7 @@ class Tab:
             self._pose_dirty = True
             self._show_pose()
 
-    def _set_loop(self, loop: bool) -> None:
+    def set_loop(self, loop: bool) -> None:
         self.loop = loop
 
     def pick(self, k: int) -> None:
@@ -291,6 +228,7 @@ class Tab:
             self.selected, self.playing = k, False
             self.playhead_s = float(snapshot.motion.times_s[k])
             self.path.show_keyframes(snapshot.motion.poses[:, :3], k)
+            self.magnified.show_keyframes(snapshot.motion.poses, k)
             self.keyframes.show(snapshot.motion, k)
             show_gizmo(self.gizmo, snapshot.motion, k)
             self._pose_dirty = True
@@ -303,8 +241,9 @@ class Tab:
         target = event.target
         self.drag(event.phase, np.asarray(target.position), np.asarray(target.wxyz))
 
-    def drag(self, phase: str, position_mm: FloatArray, wxyz: FloatArray) -> None:
-        """A gizmo event: "start", "update" or "end" at ``position_mm`` (3,) and ``wxyz`` (4,).
+    def drag(self, phase: str, position_mm: FloatArray, wxyz: FloatArray | None) -> None:
+        """A gizmo event: "start", "update" or "end" at ``position_mm`` (3,) and ``wxyz`` (4,)
+        (None: the keyframe keeps its orientation, as the magnified path's gizmo moves it).
         Takes no lock (it runs on the event loop): the session coalesces the poses."""
         snapshot = self._snapshot
         if phase == "start":
@@ -314,16 +253,20 @@ class Tab:
             return
         if phase == "end":
             self._drag_keyframe = None
-        pose = dragged_pose(position_mm, wxyz, snapshot.motion.poses[k, 3:])
+        rpy = snapshot.motion.poses[k, 3:]
+        if wxyz is None:
+            pose = np.concatenate([np.asarray(position_mm, dtype=np.float64), rpy])
+        else:
+            pose = dragged_pose(position_mm, wxyz, rpy)
         self.session.drag(self.id, phase, k, pose)
 
-    def _edited(self, applied: bool) -> None:
+    def edited(self, applied: bool) -> None:
         """After a person's edit of the selected keyframe: its fields show the motion's values
         (what was typed, or what the motion kept if it was refused), pushed to the page."""
         del applied  # either way: the page may show a value the motion does not hold
         self.show_keyframe_fields()
 
-    def _step(self, step: Callable[[], None]) -> None:
+    def step(self, step: Callable[[], None]) -> None:
         """Undo or redo: the motion it brings back is drawn in full."""
         self.redraw_motion()
         step()
@@ -337,10 +280,15 @@ class Tab:
             self.selected = k
             self._drawn.pop("motion", None)
 
-    def redraw_motion(self) -> None:
-        """Draw the next snapshot's motion in full, as after an undo."""
+    def redraw_motion(self, derived: bool = False) -> None:
+        """Draw the next snapshot's motion in full, as after an undo; ``derived``: its path
+        too, now (a view's control changed)."""
         with self._lock:
             self._drawn.pop("motion", None)
+            if derived:
+                self._drawn.pop("derived", None)
+        if derived:
+            self.render(self.session.snapshot())
 
     def show_keyframe_fields(self) -> None:
         """The selected keyframe's fields again, as the session's motion has them now."""
@@ -390,6 +338,6 @@ class Tab:
             if self.robot_panel.on_event(event):
                 self.plots.clear_measured()
 
-    def _mark_pose(self) -> None:
+    def mark_pose(self) -> None:
         with self._lock:
             self._pose_dirty = True
