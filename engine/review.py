@@ -2,9 +2,10 @@
 
 `review(motion)` runs motion → 500 Hz samples → exact IK → the six workspace tests → the wheel
 loops' simulation → FK of the simulated wheel angles (which must stay on home's assembly mode),
-and sums it up: per-sample feasibility with the reason of the first failure, predicted tracking
-error, saturation, wheel speeds and the duty noise, and a verdict; `engine.retime` then
-stretches the segments that make trouble. docs/review.md says what each figure means and where
+and sums it up: per-sample feasibility with the reason of the first failure and each infeasible
+run's worst, named by its keyframe or segment (`engine.review_runs`), predicted tracking error,
+saturation, wheel speeds and the duty noise, and a verdict; `engine.retime` then stretches the
+phrases that make trouble. docs/review.md says what each figure means and where
 its threshold comes from.
 """
 
@@ -18,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from engine import control
+from engine import control, review_runs
 from engine.duty_noise import (
     NOISE_WARNING_PCT,
     duty_noise,
@@ -27,6 +28,7 @@ from engine.duty_noise import (
 from engine.geometry import Geometry
 from engine.kinematics import forward
 from engine.motion import CONTROL_RATE_HZ, Motion
+from engine.review_runs import InfeasibleRun, in_words, infeasible_runs, lost_reason
 from engine.review_summary import ReviewSummary
 from engine.rotations import rotation_matrices
 from engine.workspace import TESTS, Check, check, explain, transmission
@@ -48,7 +50,7 @@ flagged for caution: the robot's parts differ from the profile by about this muc
 TEST_NAMES = tuple(spec.name for spec in TESTS)
 """The names of the six workspace tests in `Review.failed_counts` (`TestSpec.name`): support,
 tubes, covering, link_angles, wheel, singular."""
-ASSEMBLY_MODE = "assembly_mode"
+ASSEMBLY_MODE = review_runs.ASSEMBLY_MODE
 """The review's own test in `Review.failed_counts`: feasible samples whose simulated wheels put
 the head on another assembly mode than home's (or on none)."""
 
@@ -103,6 +105,13 @@ class Review:
     reason: str | None = None
     """In words, the first infeasible sample's worst failure: "t = 1.236 s: support tube 2
     leaves its hole in the ring by 0.31 mm"; None when every sample is feasible."""
+    infeasible_runs: tuple[InfeasibleRun, ...] = ()
+    """Each run of consecutive infeasible samples with its worst sample, the keyframe or
+    segment there and what fails by how much (`engine.review_runs`), the worst run first."""
+    worst_reason: str | None = None
+    """The runs in words, the worst first: "keyframe 2 (t = 0.86 s): hole 1 of the ring hits
+    the top stop by 7.01 mm at worst; infeasible from 0.61 s to 1.07 s"; None when feasible.
+    What the editor and the CLI show."""
 
     @property
     def feasible(self) -> BoolArray:
@@ -240,9 +249,10 @@ def review(
         index = int(np.argmin(ok))
         first = float(t[index])
         if result.feasible[index]:
-            reason = f"t = {first:.3f} s: {_lost_reason(geometry, simulated[index])}"
+            reason = f"t = {first:.3f} s: {lost_reason(geometry, simulated[index])}"
         else:
             reason = f"t = {first:.3f} s: {explain(geometry, poses[index])[0].text}"
+    runs = infeasible_runs(geometry, motion.times_s, t, poses, result, ok, simulated)
 
     draft = Review(
         name=motion.name,
@@ -266,6 +276,8 @@ def review(
         noise_window_pct=noise_window,
         first_infeasible_s=first,
         reason=reason,
+        infeasible_runs=runs,
+        worst_reason=in_words(runs),
     )
     return _with_warnings(draft)
 
@@ -308,20 +320,6 @@ def _assembly_lost(geometry: Geometry, simulated: FloatArray, feasible: BoolArra
     if found.any():
         lost[found] = transmission(geometry, simulated[found]) < 0.0
     return lost
-
-
-def _lost_reason(geometry: Geometry, simulated: FloatArray) -> str:
-    """Why the simulated head left home's assembly mode at one sample, for a person."""
-    if np.isnan(simulated).any():
-        return (
-            "the simulated wheels hold the head on no pose of home's assembly mode "
-            "(their angles leave the wheel range, or forward kinematics finds no pose)"
-        )
-    value = float(transmission(geometry, simulated[None])[0])
-    return (
-        "the simulated wheels carry the head past a parallel singularity, onto another "
-        f"assembly mode (transmission {value:.4f}): the robot would lose hold of the head"
-    )
 
 
 def _rotation_angle_deg(a: FloatArray, b: FloatArray) -> FloatArray:

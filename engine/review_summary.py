@@ -17,6 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from engine.duty_noise import NOISE_WARNING_PCT
+from engine.review_runs import InfeasibleRun
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -41,6 +42,10 @@ class Reviewed(Protocol):
     def first_infeasible_s(self) -> float | None: ...
     @property
     def reason(self) -> str | None: ...
+    @property
+    def worst_reason(self) -> str | None: ...
+    @property
+    def infeasible_runs(self) -> tuple[InfeasibleRun, ...]: ...
     @property
     def approved(self) -> bool: ...
     @property
@@ -85,6 +90,14 @@ class ReviewSummary:
     """The time of the first infeasible sample, s; null when every sample is feasible."""
     reason: str | None
     """In words, that sample's worst failure (which support, wheel or limit, and by how much)."""
+    worst_reason: str | None
+    """In words, where the motion is worst outside the workspace: the keyframe (numbered from
+    0, as the editor lists them) or the segment between two, what fails there by how much,
+    and when the motion is infeasible; then the other runs of infeasible samples. Null when
+    every sample is feasible."""
+    infeasible_runs: tuple[InfeasibleRun, ...]
+    """Each run of consecutive infeasible samples, the worst first: its span, its worst sample
+    (index, time, keyframe or segment), the part that fails there and by how much (mm)."""
     failed_counts: dict[str, int]
     """Samples failing each workspace test, by name, and `assembly_mode`: feasible samples whose
     simulated wheels put the head on another assembly mode than home's."""
@@ -136,6 +149,8 @@ class ReviewSummary:
             duration_s=review.duration_s,
             first_infeasible_s=review.first_infeasible_s,
             reason=review.reason,
+            worst_reason=review.worst_reason,
+            infeasible_runs=review.infeasible_runs,
             failed_counts=review.failed_counts,
             pos_err_p95_mm=_finite_or_none(review.position_error_p95_mm),
             pos_err_max_mm=_finite_or_none(review.position_error_max_mm),
@@ -162,7 +177,7 @@ class ReviewSummary:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
             out[f.name] = (
-                list(value)
+                [v.to_json() if isinstance(v, InfeasibleRun) else v for v in value]
                 if isinstance(value, tuple)
                 else dict(value)
                 if isinstance(value, dict)

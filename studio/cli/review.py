@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -12,7 +13,7 @@ import click
 from engine import IxiError
 from engine.control import DEFAULT_PLANT, PLANTS
 from engine.motion import Motion
-from engine.retime import retime
+from engine.retime import Change, retime
 from engine.review import Review, review
 from engine.review_summary import ReviewSummary
 from studio.cli.common import emit_json, geometry_of
@@ -38,7 +39,7 @@ EXIT_INVALID = 2
     "retime_out",
     type=click.Path(path_type=Path),
     help="Write each motion with warnings, retimed, here: a .json path for one file, else a "
-    "folder (NAME.json inside).",
+    "folder (NAME.json inside). A retime that does not help is reported, not written.",
 )
 @click.option(
     "--plant",
@@ -101,11 +102,19 @@ def _retime(
 ) -> _Retimed:
     # The retimed rounds are reviewed with the same feedback as the first.
     done = retime(motion, result, geometry_of(ctx), plant=plant, timestamping=result.timestamping)
-    target = out if count == 1 and out.suffix == ".json" else out / f"{motion.name}.json"
-    target.parent.mkdir(parents=True, exist_ok=True)
-    save_motion(done.motion, target)
+    target: Path | None = None
+    if done.better:  # a retime that does not help is reported, not written
+        target = out if count == 1 and out.suffix == ".json" else out / f"{motion.name}.json"
+        target.parent.mkdir(parents=True, exist_ok=True)
+        save_motion(done.motion, target)
     return _Retimed(
-        target, done.added_s, done.motion.duration_s, done.cleared, done.review.warnings
+        target,
+        done.added_s,
+        done.motion.duration_s,
+        done.cleared,
+        done.review.warnings,
+        done.better,
+        tuple(done.changes),
     )
 
 
@@ -131,20 +140,40 @@ class _Invalid:
 class _Retimed:
     """Where the retimed motion went and what the stretch did."""
 
-    path: Path
+    path: Path | None
+    """None when the retime does not help: nothing is written."""
     added_s: float
     duration_s: float
     cleared: bool
     warnings: tuple[str, ...]
+    better: bool
+    changes: tuple[Change, ...]
 
     def to_json(self) -> dict[str, Any]:
         return {
-            "file": str(self.path),
+            "file": None if self.path is None else str(self.path),
             "added_s": self.added_s,
             "duration_s": self.duration_s,
             "cleared": self.cleared,
             "warnings": list(self.warnings),
+            "better": self.better,
+            "changes": [
+                {
+                    "figure": c.figure.name,
+                    "before": _finite(c.before),
+                    "after": _finite(c.after),
+                    "worse": c.worse,
+                }
+                for c in self.changes
+            ],
         }
+
+    def line(self) -> str:
+        if self.path is None:
+            worse = ", ".join(c.text for c in self.changes if c.worse)
+            return "  not retimed: retiming does not help" + (f": {worse}" if worse else "")
+        state = "clears the warnings" if self.cleared else "does not clear every warning"
+        return f"  retimed: {self.path} (+{self.added_s:.2f} s, {state})"
 
 
 @dataclass
@@ -168,7 +197,7 @@ class _Reviewed:
     def line(self) -> str:
         """The verdict for people, with its warnings indented below it."""
         s = self.summary
-        verdict = "APPROVED" if s.approved else "REJECTED"
+        verdict = verdict_word(s.approved, len(s.warnings))
         figures = (
             f"{s.duration_s:.2f} s, {s.samples} samples, "
             f"p95 error {_num(s.pos_err_p95_mm)} mm / {_num(s.rot_err_p95_deg)}°, "
@@ -177,16 +206,29 @@ class _Reviewed:
             f"peak wheel speed {s.peak_wheel_speed_rad_s:.1f} rad/s"
         )
         lines = [f"{verdict:9} {self.path}  ({figures})"]
-        if s.reason:
-            lines.append(f"  infeasible: {s.reason}")
+        if s.worst_reason:
+            lines.append(f"  infeasible: {s.worst_reason}")
         lines += [f"  warning: {w}" for w in s.warnings]
         if self.retime is not None:
-            r = self.retime
-            state = "clears the warnings" if r.cleared else "does not clear every warning"
-            lines.append(f"  retimed: {r.path} (+{r.added_s:.2f} s, {state})")
+            lines.append(self.retime.line())
         if self.plot is not None:
             lines.append(f"  plot: {self.plot}")
         return "\n".join(lines)
+
+
+def verdict_word(approved: bool, warnings: int) -> str:
+    """APPROVED only without a warning; "APPROVED with N warnings" with some (the editor's
+    "Approved with N warnings"); REJECTED when a sample is infeasible."""
+    if not approved:
+        return "REJECTED"
+    if not warnings:
+        return "APPROVED"
+    return f"APPROVED with {warnings} warning{'s' if warnings > 1 else ''}"
+
+
+def _finite(value: float) -> float | None:
+    """JSON has no infinity: a figure that could not be computed is null."""
+    return value if math.isfinite(value) else None
 
 
 def _num(value: float | None) -> str:

@@ -109,8 +109,10 @@ class Actions:
         self.session.redo()
 
     def make_feasible(self, preview: Callable[[Derived | None], None]) -> None:
-        """The retime of the reviewed motion, handed to ``preview`` to show beside the current
-        review until the person accepts it (one undo step) or cancels (``preview(None)``)."""
+        """The retime of the reviewed motion in a dialog with its before and after. Where it is
+        better (`engine.retime.is_better`) it is handed to ``preview`` to show beside the
+        current review until the person accepts it (one undo step) or cancels
+        (``preview(None)``); where it is not, the dialog says why and offers no Accept."""
         session = self.session
         snapshot = session.snapshot()
         d = snapshot.derived
@@ -121,6 +123,9 @@ class Actions:
             after = self.context.studio.retime(base, timestamping=session.timestamping)
         except IxiError as exc:
             self.notify_error(exc)
+            return
+        if not after.better:
+            confirm_retime(self.client.gui, self.inbox, before, after, None, lambda: None)
             return
         r = after.review
         classes = classes_of_review(r)
