@@ -10,7 +10,6 @@ draws each test.
 from __future__ import annotations
 
 import math
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,6 +19,8 @@ from engine import workspace_kernel
 from engine.geometry import N_WHEELS, Geometry
 from engine.kinematics import checked_rows
 from engine.rotations import angular_velocity_map
+from engine.workspace_geometry import KERNEL_GEOMETRIES, joint_frames, kernel_geometry
+from engine.workspace_pull import PullInside, pull_inside
 from engine.workspace_specs import (
     DETAIL_SLICES,
     MARGIN_COLUMNS,
@@ -37,11 +38,13 @@ __all__ = [
     "TRANSMISSION_LIMIT",
     "Check",
     "Finding",
+    "PullInside",
     "Test",
     "check",
     "explain",
     "joint_frames",
     "kernel_geometry",
+    "pull_inside",
     "rotation_to_singularity_deg",
     "transmission",
 ]
@@ -116,7 +119,7 @@ def check(geometry: Geometry, poses: FloatArray, with_angles: bool = False) -> C
         or poses.shape[1] != N_WHEELS
     ):
         poses = checked_rows("poses", poses)
-    entry = _KERNEL_GEOMETRIES.get(id(geometry))  # `kernel_geometry`'s hit, without the call
+    entry = KERNEL_GEOMETRIES.get(id(geometry))  # `kernel_geometry`'s hit, without the call
     kg = entry[1] if entry is not None and entry[0]() is geometry else kernel_geometry(geometry)
     # Far outside the workspace some intermediate values overflow or divide by zero; every
     # margin is still a number there (or NaN, counted as failed).
@@ -126,40 +129,6 @@ def check(geometry: Geometry, poses: FloatArray, with_angles: bool = False) -> C
     assert found is not None
     margins, failed, margin, feasible, angles = found
     return Check(feasible, failed, margins, margin, angles)
-
-
-_KERNEL_GEOMETRIES: dict[int, tuple[weakref.ref[Geometry], workspace_kernel.KernelGeometry]] = {}
-
-
-def kernel_geometry(geometry: Geometry) -> workspace_kernel.KernelGeometry:
-    """The kernel's arrays of ``geometry``, built once per `Geometry` object: the editor checks
-    a few hundred poses per drag event, and building them costs as much as checking those."""
-    key = id(geometry)
-    entry = _KERNEL_GEOMETRIES.get(key)
-    if entry is not None and entry[0]() is geometry:
-        return entry[1]
-    built = workspace_kernel.KernelGeometry.of(geometry, joint_frames(geometry), TRANSMISSION_LIMIT)
-    _KERNEL_GEOMETRIES[key] = (
-        weakref.ref(geometry, lambda _: _KERNEL_GEOMETRIES.pop(key, None)),
-        built,
-    )
-    return built
-
-
-def joint_frames(g: Geometry) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Each ring joint's frame (W0, C, A), three (6, 3) unit-vector arrays in the ring frame.
-
-    W0 is the rod's direction at home, from the ring joint down to the crank. A is the
-    rotational joint's axis: horizontal and square to the plane in which the rod leans, so that
-    the ring-angle α swings the rod in that plane; C = W0 × A completes the frame. The flexible
-    hinge bends the rod out of that plane by the flex-angle β:
-    w = cos β (cos α W0 + sin α C) + sin β A (thesis figure 5.4a).
-    """
-    w0 = g.crank_points(np.zeros((1, N_WHEELS)))[0] - g.ring_joints
-    w0 /= np.linalg.norm(w0, axis=1, keepdims=True)
-    axis = np.cross(np.array([0.0, 0.0, 1.0]), w0)
-    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
-    return w0, np.cross(w0, axis), axis
 
 
 @dataclass(frozen=True)
