@@ -17,6 +17,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.interpolate import CubicSpline
 
+from engine import bezier as bz
 from engine.motion_rules import MotionError, number, show_value
 
 FloatArray = npt.NDArray[np.float64]
@@ -39,11 +40,32 @@ class Interpolation(StrEnum):
     """A sinusoidal ease: zero velocity at both ends."""
     HOLD = "hold"
     """Stay at the start pose for the segment's duration."""
+    BEZIER = "bezier"
+    """Per channel a cubic Bezier in (time, value) through the keys and their handles."""
+    CARTOON = "cartoon"
+    """Rest to rest with anticipation and overshoot: back 10 %, past the end 10 %, settle."""
+
+
+FORMAT_1_INTERPOLATIONS = frozenset(
+    {
+        Interpolation.LINEAR,
+        Interpolation.CUBIC,
+        Interpolation.MINIMUM_JERK,
+        Interpolation.EASE_IN_OUT,
+        Interpolation.HOLD,
+    }
+)
+"""The interpolations that ixi-motion/1 files have: the others came with ixi-motion/2."""
+CARTOON_BACK = 1.70158 * 1.525
+"""c of the cartoon ease (Penner's "back" ease in and out, as the Reachy Mini SDK's "cartoon"):
+1.70158 makes a one-sided back ease overshoot by 10 %, and the factor 1.525 does the same for
+the two-sided one."""
 
 
 _CODES = {kind: code for code, kind in enumerate(Interpolation)}
 """Each interpolation's small-integer code, what the sampler's per-segment arrays hold."""
 _CUBIC = _CODES[Interpolation.CUBIC]
+_BEZIER = _CODES[Interpolation.BEZIER]
 
 
 @dataclass(frozen=True)
@@ -70,6 +92,12 @@ class Segments:
     """Seven (K − 1, 6) arrays, zero outside cubic segments: the spline's coefficients c3, c2,
     c1, c0 of p = c3 x³ + c2 x² + c1 x + c0 (x = t − start), then 3c3, 2c2 and 6c3 for the
     derivatives. Separate contiguous arrays gather several times faster than one (K − 1, 4, 6)."""
+    handles: FloatArray
+    """(K − 1, 6, 2, 2) the handles each segment uses: `engine.bezier.segment_handles`."""
+    bezier: tuple[FloatArray, ...]
+    """Twelve (K − 1, 6) arrays, zero outside bezier segments: `engine.bezier.coefficients`."""
+    has_bezier: bool
+    """Whether any segment is bezier (the others skip their search)."""
 
     @property
     def duration_s(self) -> float:
@@ -78,10 +106,16 @@ class Segments:
 
 
 def segments_of(
-    times_s: FloatArray, poses: FloatArray, interpolations: Sequence[Interpolation], loop: bool
+    times_s: FloatArray,
+    poses: FloatArray,
+    interpolations: Sequence[Interpolation],
+    loop: bool,
+    handles: FloatArray | None = None,
 ) -> Segments:
-    """The per-segment arrays of keyframes (K,) s, (K, 6) and their interpolations (K,)."""
+    """The per-segment arrays of keyframes (K,) s, (K, 6), their interpolations (K,) and their
+    bezier handles (K, 6, 2, 2) (None: all auto)."""
     codes = np.array([_CODES[kind] for kind in interpolations[:-1]], dtype=np.int8)
+    is_bezier = codes == _BEZIER
     cubic = np.zeros((4, len(codes), 6))
     is_cubic = codes == _CUBIC
     # Maximal runs of consecutive cubic segments [a, b): each is one spline.
@@ -97,6 +131,8 @@ def segments_of(
         spline = CubicSpline(times_s[a : b + 1], knots, axis=0, bc_type=bc_type)
         cubic[:, a:b] = spline.c
     c3, c2, c1, c0 = cubic
+    free = is_bezier | (codes == _CODES[Interpolation.LINEAR])
+    used = bz.segment_handles(times_s, poses, handles, is_bezier, free, loop)
     return Segments(
         times_s=times_s,
         last_pose=poses[-1],
@@ -107,6 +143,9 @@ def segments_of(
         p0=poses[:-1],
         delta=np.diff(poses, axis=0),
         cubic=tuple(np.ascontiguousarray(c) for c in (c3, c2, c1, c0, 3 * c3, 2 * c2, 6 * c3)),
+        handles=used,
+        bezier=bz.coefficients(times_s, poses, used, is_bezier),
+        has_bezier=bool(is_bezier.any()),
     )
 
 
@@ -151,7 +190,8 @@ def _evaluate_block(
     codes = np.take(segments.codes, seg)
     dt = t - np.take(segments.starts_s, seg)
     cubic = np.flatnonzero(codes == _CUBIC)
-    if cubic.size < len(seg):
+    bezier = np.flatnonzero(codes == _BEZIER) if segments.has_bezier else cubic[:0]
+    if cubic.size + bezier.size < len(seg):
         rate = np.take(segments.rates_hz, seg)
         shapes = _shape_functions(codes, dt * rate, order)
         delta = np.take(segments.delta, seg, axis=0)
@@ -162,13 +202,33 @@ def _evaluate_block(
             np.multiply(delta, (shapes[2] * rate * rate)[:, None], out=out[2])
         delta *= shapes[0][:, None]
         out[0] += delta
-    if cubic.size == len(seg):
-        _cubic(segments.cubic, seg, dt, out)
-    elif cubic.size:
-        pieces = [np.empty((cubic.size, 6)) for _ in out]
-        _cubic(segments.cubic, seg[cubic], dt[cubic], pieces)
+    _overwrite(cubic, lambda s, d, o: _cubic(segments.cubic, s, d, o), seg, dt, out)
+    _overwrite(bezier, lambda s, d, o: _bezier(segments, s, d, o), seg, dt, out)
+
+
+def _overwrite(
+    rows: IntArray,
+    fill: Callable[[IntArray, FloatArray, list[FloatArray]], None],
+    seg: IntArray,
+    dt: FloatArray,
+    out: list[FloatArray],
+) -> None:
+    """``fill`` the rows ``rows`` of ``out``: in place where they are all of them, else in
+    pieces that are then scattered."""
+    if rows.size == len(seg):
+        fill(seg, dt, out)
+    elif rows.size:
+        pieces = [np.empty((rows.size, 6)) for _ in out]
+        fill(seg[rows], dt[rows], pieces)
         for o, piece in zip(out, pieces, strict=True):
-            o[cubic] = piece
+            o[rows] = piece
+
+
+def _bezier(segments: Segments, seg: IntArray, dt: FloatArray, out: list[FloatArray]) -> None:
+    """Write the bezier segments' values and derivatives at dt (B,) into ``out`` (B, 6)."""
+    rate = np.take(segments.rates_hz, seg)
+    np.take(segments.p0, seg, axis=0, out=out[0], mode="clip")
+    bz.evaluate_rows(segments.bezier, seg, dt * rate, rate, out)
 
 
 def _cubic(
@@ -225,12 +285,29 @@ def _hold(x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     return zeros, zeros, zeros
 
 
+def _cartoon(x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    # Two cubic halves in y = 2τ (first) and y = 2τ − 2 (second), with k = ∓c:
+    # s = ((c + 1) y³ + k y²)/2 (+ 1 in the second), s' = y (3(c + 1) y + 2k),
+    # s'' = 12(c + 1) y + 4k.
+    first = x < 0.5
+    y = np.where(first, 2.0 * x, 2.0 * x - 2.0)
+    k = np.where(first, -CARTOON_BACK, CARTOON_BACK)
+    c = CARTOON_BACK + 1.0
+    return (
+        0.5 * y * y * (c * y + k) + np.where(first, 0.0, 1.0),
+        y * (3.0 * c * y + 2.0 * k),
+        12.0 * c * y + 4.0 * k,
+    )
+
+
 SHAPES: dict[Interpolation, Shape | None] = {
     Interpolation.LINEAR: _linear,
     Interpolation.CUBIC: None,  # the spline through its run of cubic segments (`_cubic`)
     Interpolation.MINIMUM_JERK: _minimum_jerk,
     Interpolation.EASE_IN_OUT: _ease_in_out,
     Interpolation.HOLD: _hold,
+    Interpolation.BEZIER: None,  # per channel a Bezier in (time, value) (`engine.bezier`)
+    Interpolation.CARTOON: _cartoon,
 }
 """Each interpolation's shape function: a new `Interpolation` needs an entry here, and one line
 in docs/file-format.md."""

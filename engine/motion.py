@@ -2,8 +2,9 @@
 
 A `Motion` is a value you sample: keyframe times (K,) s, poses (K, 6) [x, y, z mm, roll, pitch,
 yaw rad] and an interpolation per keyframe for the segment that starts there. Orientation is
-interpolated per roll/pitch/yaw component, the coordinates the workspace is defined in.
-docs/file-format.md gives every formula and the file format ``ixi-motion/1``.
+interpolated per roll/pitch/yaw component, the coordinates the workspace is defined in. Bezier
+segments also have per-channel handles, and a motion may name a soundtrack. docs/file-format.md
+gives every formula and the file format ``ixi-motion/2`` (``ixi-motion/1`` is read too).
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any, NamedTuple
@@ -19,7 +20,9 @@ from typing import Any, NamedTuple
 import numpy as np
 import numpy.typing as npt
 
+from engine import bezier
 from engine.interpolation import (
+    FORMAT_1_INTERPOLATIONS,
     SHAPES,
     Interpolation,
     Segments,
@@ -28,6 +31,15 @@ from engine.interpolation import (
     evaluate,
     interpolation_tuple,
     segments_of,
+)
+from engine.motion_format import (
+    ANGLE_DIGITS,
+    MOTION_FORMAT,
+    MOTION_FORMAT_1,
+    MOTION_FORMATS,
+    keyframe_dicts,
+    motion_arguments,
+    motion_dict,
 )
 from engine.motion_rules import (
     KEYFRAME_FIELDS,
@@ -40,14 +52,13 @@ from engine.motion_rules import (
     POSE_FIELDS,
     MotionError,
     check_closed,
-    check_fields,
     check_keyframe_count,
     check_name,
     check_times_and_poses,
-    json_type,
+    checked_handles,
     show_value,
-    time_note,
 )
+from engine.soundtrack import Soundtrack
 
 __all__ = [
     "ANGLE_DIGITS",
@@ -60,6 +71,8 @@ __all__ = [
     "MAX_SAMPLES",
     "MOTION_FIELDS",
     "MOTION_FORMAT",
+    "MOTION_FORMATS",
+    "MOTION_FORMAT_1",
     "NAME_PATTERN",
     "POSE_FIELDS",
     "SHAPES",
@@ -68,6 +81,7 @@ __all__ = [
     "MotionError",
     "Samples",
     "Shape",
+    "Soundtrack",
     "check_name",
 ]
 """The limits and rules live in `engine.motion_rules`; this module re-exports the public ones
@@ -76,16 +90,10 @@ so that `engine.motion` is the one place to import a motion's names from."""
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
 
-MOTION_FORMAT = "ixi-motion/1"
-"""The value of a motion file's ``format`` field."""
 CONTROL_RATE_HZ = 500.0
 """The motor control loop's rate (thesis 6.1): motions are sampled at it."""
 MAX_SAMPLES = 20_000_000
 """The most samples `Motion.sample_times` returns (600 s at 33 kHz): bounds memory."""
-ANGLE_DIGITS = 12
-"""Significant digits of the angles `Motion.to_dict` writes: degrees → radians → degrees is not
-exact in floating point (about one value in eight is off by an ulp), and rounding to 12 digits
-makes it so, far below the encoder's resolution."""
 
 
 class Samples(NamedTuple):
@@ -123,6 +131,12 @@ class Motion:
     """Free text for people."""
     loop: bool = False
     """Whether playback wraps from the end to the start; then the last pose equals the first."""
+    handles: FloatArray | None = None
+    """(K, 6, 2, 2) the bezier handles [keyframe, channel, in/out, (dt_s, dvalue)] in s and
+    mm or rad, NaN where a handle is auto; None when every one is (an all-NaN array becomes
+    None). They shape only bezier segments; elsewhere they are kept, unused."""
+    soundtrack: Soundtrack | None = None
+    """The sound file the motion is authored to, or None."""
 
     def __post_init__(self) -> None:
         check_name(self.name)
@@ -150,6 +164,13 @@ class Motion:
         check_times_and_poses(times, poses)
         if self.loop:
             check_closed(poses)
+        handles = None if self.handles is None else _float_array("handles", self.handles)
+        handles = checked_handles(handles, times)
+        if self.soundtrack is not None and not isinstance(self.soundtrack, Soundtrack):
+            raise MotionError(
+                f"soundtrack = {show_value(self.soundtrack)} must be a Soundtrack or None"
+            )
+        object.__setattr__(self, "handles", handles)
         times.setflags(write=False)
         poses.setflags(write=False)
         object.__setattr__(self, "times_s", times)
@@ -166,6 +187,8 @@ class Motion:
         interpolations: Iterable[str],
         description: str = "",
         loop: bool = False,
+        handles: npt.ArrayLike | None = None,
+        soundtrack: Soundtrack | None = None,
     ) -> Motion:
         """A motion from any array-likes and interpolation names ("cubic" or
         `Interpolation.CUBIC`); the constructor checks every rule (`MotionError`)."""
@@ -176,88 +199,46 @@ class Motion:
             interpolations=interpolation_tuple(interpolations),
             description=description,
             loop=loop,
+            handles=None if handles is None else _float_array("handles", handles),
+            soundtrack=soundtrack,
         )
 
     # --- construction from and to the file's JSON object -------------------------------------
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> Motion:
-        """The motion of a parsed ``ixi-motion/1`` file (its JSON object, angles in degrees).
+        """The motion of a parsed ``ixi-motion/2`` or ``ixi-motion/1`` file (its JSON object,
+        angles in degrees): a /1 object is migrated, the same motion bit for bit.
 
-        Checks the structure (fields, types) here and every rule in the constructor; the
-        pydantic model in `studio.motion_file` is the full schema at the edge.
+        Checks the structure (fields, types) in `engine.motion_format` and every rule in the
+        constructor; the pydantic model in `studio.motion_file` is the full schema at the edge.
         """
-        if not isinstance(data, Mapping):
-            raise MotionError(f"a motion must be a JSON object, not {json_type(data)}")
-        check_fields("a motion", "", data, MOTION_FIELDS, required=("format", "name", "keyframes"))
-        if (fmt := data["format"]) != MOTION_FORMAT:
-            raise MotionError(
-                f"format = {show_value(fmt)} is not supported: "
-                f"it must be {show_value(MOTION_FORMAT)}"
-            )
-        keyframes = data["keyframes"]
-        if not isinstance(keyframes, Sequence) or isinstance(keyframes, str):
-            raise MotionError(f"keyframes must be a list, not {json_type(keyframes)}")
-        check_keyframe_count(len(keyframes))
-        rows = np.empty((len(keyframes), 7))
-        interpolations: list[Any] = []
-        for i, keyframe in enumerate(keyframes):
-            where = f"keyframes[{i}]"
-            if not isinstance(keyframe, Mapping):
-                raise MotionError(f"{where} must be an object, not {json_type(keyframe)}")
-            check_fields("a keyframe", f"{where}.", keyframe, KEYFRAME_FIELDS)
-            for j, field in enumerate(KEYFRAME_FIELDS[:-1]):
-                value = keyframe[field]
-                if isinstance(value, bool) or not isinstance(value, int | float):
-                    raise MotionError(
-                        f"{where}.{field} = {show_value(value)}{time_note(keyframe)} "
-                        f"must be a number, not {json_type(value)}"
-                    )
-                # An integer too large for a float becomes inf, which the constructor names.
-                rows[i, j] = value if isinstance(value, float) or abs(value) < 2**1023 else math.inf
-            interpolations.append(keyframe["interpolation"])
-        poses = rows[:, 1:]
-        poses[:, 3:] = np.radians(poses[:, 3:])
-        return cls(
-            name=data["name"],
-            times_s=rows[:, 0],
-            poses=poses,
-            interpolations=interpolation_tuple(interpolations),
-            description=data.get("description", ""),
-            loop=data.get("loop", False),
-        )
+        return cls(**motion_arguments(data))
 
     def to_dict(self) -> dict[str, Any]:
-        """The file's JSON object: fields in the documented order, angles in degrees rounded to
-        `ANGLE_DIGITS` significant digits, −0.0 written as 0.0."""
-        columns = np.array(self.poses, dtype=np.float64)
-        columns[:, 3:] = np.degrees(columns[:, 3:])
-        # + 0.0 turns -0.0 into 0.0, which json would otherwise print differently.
-        times = (self.times_s + 0.0).tolist()
-        positions = (columns[:, :3] + 0.0).tolist()
-        angles = [[float(f"{v:.{ANGLE_DIGITS}g}") + 0.0 for v in row] for row in columns[:, 3:]]
-        keyframes = [
-            {
-                "t_s": t,
-                **dict(zip(POSE_FIELDS, (*position, *angle), strict=True)),
-                "interpolation": kind.value,
-            }
-            for t, position, angle, kind in zip(
-                times, positions, angles, self.interpolations, strict=True
-            )
-        ]
-        return {
-            "format": MOTION_FORMAT,
-            "name": self.name,
-            "description": self.description,
-            "loop": self.loop,
-            "keyframes": keyframes,
-        }
+        """The file's JSON object, ``ixi-motion/2``: fields in the documented order, angles in
+        degrees rounded to `ANGLE_DIGITS` significant digits, −0.0 written as 0.0."""
+        keyframes = keyframe_dicts(self.times_s, self.poses, self.interpolations, self.handles)
+        return motion_dict(self.name, self.description, self.loop, self.soundtrack, keyframes)
+
+    @property
+    def oldest_format(self) -> str:
+        """The oldest format that holds this motion: ``ixi-motion/1`` unless it has a bezier or
+        cartoon interpolation, a handle or a soundtrack."""
+        if (
+            self.handles is None
+            and self.soundtrack is None
+            and FORMAT_1_INTERPOLATIONS.issuperset(self.interpolations)
+        ):
+            return MOTION_FORMAT_1
+        return MOTION_FORMAT
 
     def canonical_json(self) -> str:
-        """`to_dict` as compact JSON with sorted keys: what `sha256` hashes."""
+        """`to_dict` as compact JSON with sorted keys, its ``format`` the `oldest_format`: what
+        `sha256` hashes. So a motion that ixi-motion/1 holds keeps the hash it had there, and
+        migrating its file changes neither its version nor what its reviews approve."""
         return json.dumps(
-            self.to_dict(),
+            self.to_dict() | {"format": self.oldest_format},
             sort_keys=True,
             separators=(",", ":"),
             allow_nan=False,
@@ -305,6 +286,12 @@ class Motion:
         # motion with the same hash, which re-adding up the durations would not give.
         gained = np.cumsum((array - 1.0) * np.diff(self.times_s))
         times = self.times_s + np.concatenate(([0.0], gained))
+        handles = None
+        if self.handles is not None:
+            # A handle's time scales with its segment's; its value stays: the shape in τ.
+            handles = np.array(self.handles)
+            handles[:-1, :, bezier.OUT, 0] *= array[:, None]
+            handles[1:, :, bezier.IN, 0] *= array[:, None]
         return Motion(
             name=self.name,
             times_s=times,
@@ -312,6 +299,8 @@ class Motion:
             interpolations=self.interpolations,
             description=self.description,
             loop=self.loop,
+            handles=handles,
+            soundtrack=self.soundtrack,
         )
 
     # --- sampling ------------------------------------------------------------------------------
@@ -372,9 +361,16 @@ class Motion:
         """Poses and their derivatives up to ``order`` at times (M,), all (M, 6)."""
         return evaluate(self._segments, t, order)
 
+    def segment_handles(self) -> FloatArray:
+        """(K − 1, 6, 2, 2) the handles each segment uses, auto ones filled in and all clamped
+        (`engine.bezier.segment_handles`): per segment and channel the end key's in-handle
+        (side 0) and the start key's out-handle (side 1), (dt_s, dvalue) from their keys in s
+        and mm or rad. Only the bezier segments' are used; an editor draws those."""
+        return self._segments.handles
+
     @cached_property
     def _segments(self) -> Segments:
-        return segments_of(self.times_s, self.poses, self.interpolations, self.loop)
+        return segments_of(self.times_s, self.poses, self.interpolations, self.loop, self.handles)
 
 
 def _times(t_s: float | npt.ArrayLike) -> FloatArray:

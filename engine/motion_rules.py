@@ -33,10 +33,25 @@ LOOP_TOLERANCE = 1e-9
 """A looping motion's last pose must equal its first to this, per component (mm, rad)."""
 POSE_FIELDS = ("x_mm", "y_mm", "z_mm", "roll_deg", "pitch_deg", "yaw_deg")
 """A keyframe's pose fields in the file, in the order of a pose's columns."""
-KEYFRAME_FIELDS = ("t_s", *POSE_FIELDS, "interpolation")
-"""A keyframe's fields in the file, in the documented order."""
-MOTION_FIELDS = ("format", "name", "description", "loop", "keyframes")
-"""A motion's fields in the file, in the documented order."""
+KEYFRAME_FIELDS = ("t_s", *POSE_FIELDS, "interpolation", "handles")
+"""A keyframe's fields in the file (ixi-motion/2), in the documented order; ``handles`` is
+optional."""
+MOTION_FIELDS = ("format", "name", "description", "loop", "soundtrack", "keyframes")
+"""A motion's fields in the file (ixi-motion/2), in the documented order."""
+HANDLE_FIELDS = ("dt_s", "dvalue")
+"""A handle's fields in the file: its offset from its key in time (s) and in value (the
+channel's unit: mm or degrees)."""
+HANDLE_SIDES = ("in", "out")
+"""A channel's two handles at a keyframe: for the segment that ends there, and the one that
+starts there (the order of the handles array's third axis)."""
+MIN_HANDLE_DT_S = 1e-4
+"""The shortest handle, s (a twentieth of a control period): the slope at the key is its
+dvalue / dt_s, and a shorter one would make it all but vertical."""
+MAX_HANDLE_DT_S = MAX_DURATION_S
+"""The longest handle, s: a handle longer than its segment is shortened to it anyway."""
+MAX_HANDLE_DVALUE = 1e4
+"""The largest handle value, mm or degrees in size: far beyond the workspace, it bounds the
+slopes (at most 1e8 mm/s or °/s) so that nothing overflows."""
 
 _NAME = re.compile(r"[A-Za-z0-9_-]")
 _IN_FILE_UNITS = np.array([1.0, 1.0, 1.0, 180.0 / math.pi, 180.0 / math.pi, 180.0 / math.pi])
@@ -188,3 +203,61 @@ def check_closed(poses: FloatArray) -> None:
             f"keyframes[0].{field} = {number(start)}: a looping motion must end where it starts "
             f"(within {LOOP_TOLERANCE:g} mm or rad) so that playback wraps without a jump"
         )
+
+
+def checked_handles(handles: FloatArray | None, times: FloatArray) -> FloatArray | None:
+    """``handles`` (K, 6, 2, 2) for keyframe times (K,) read-only, or None where there are
+    none or all are auto (NaN); `MotionError` names a bad one (`check_handles`)."""
+    if handles is None:
+        return None
+    if handles.shape != (len(times), 6, 2, 2):
+        raise MotionError(
+            f"handles must have shape (K, 6, 2, 2) with K = {len(times)} keyframes, "
+            f"got {handles.shape}"
+        )
+    check_handles(handles, times)
+    if np.isnan(handles).all():
+        return None
+    handles.setflags(write=False)
+    return handles
+
+
+def check_handles(handles: FloatArray, times: FloatArray) -> None:
+    """Raise `MotionError` unless every given handle of ``handles`` (K, 6, 2, 2) [keyframe,
+    channel, in/out, (dt_s, dvalue)] in s and mm or rad is valid: both numbers given (a NaN pair
+    is an auto handle), finite, dt_s < 0 for an in-handle and > 0 for an out-handle, between
+    `MIN_HANDLE_DT_S` and `MAX_HANDLE_DT_S` long, and dvalue at most `MAX_HANDLE_DVALUE` (mm or
+    degrees) in size. The first bad handle in file order (keyframe, channel, in, out) is named."""
+    dt, dvalue = handles[..., 0], handles[..., 1] * _IN_FILE_UNITS[:, None]
+    size = np.abs(dt)
+    points_back = dt * np.array([-1.0, 1.0]) <= 0
+    problems = [
+        (np.isnan(dt) != np.isnan(dvalue), ": give both dt_s and dvalue, or neither (auto)"),
+        (np.isinf(dt), " is not a finite number"),
+        (np.isinf(dvalue), " is not a finite number"),
+        (points_back, ""),
+        (size < MIN_HANDLE_DT_S, f": a handle lasts at least {MIN_HANDLE_DT_S:g} s"),
+        (size > MAX_HANDLE_DT_S, f": a handle lasts at most {MAX_HANDLE_DT_S:g} s"),
+        (
+            np.abs(dvalue) > MAX_HANDLE_DVALUE,
+            f": a handle's dvalue is at most {MAX_HANDLE_DVALUE:g} (mm or degrees) in size",
+        ),
+    ]
+    firsts = [int(np.argmax(bad)) if bad.any() else bad.size for bad, _ in problems]
+    first = min(firsts)
+    if first == handles[..., 0].size:
+        return
+    kind = firsts.index(first)
+    i, j, side = np.unravel_index(first, dt.shape)
+    # Which number to show: the missing one of a half-given pair, else the one that is bad.
+    component = int(not np.isnan(dt[i, j, side])) if kind == 0 else int(kind in (2, 6))
+    value = (dt, dvalue)[component][i, j, side]
+    why = problems[kind][1] or (
+        " must be < 0: an in-handle points back in time, to the keyframe before"
+        if side == 0
+        else " must be > 0: an out-handle points forward in time, to the next keyframe"
+    )
+    raise MotionError(
+        f"keyframes[{i}].handles.{POSE_FIELDS[j]}.{HANDLE_SIDES[side]}.{HANDLE_FIELDS[component]}"
+        f" = {number(float(value))} at t_s = {number(float(times[i]))}{why}"
+    )

@@ -1,8 +1,9 @@
-"""Write the JSON Schema of motion files (ixi-motion/1) from the pydantic model in studio.
+"""Write the JSON Schema of motion files (ixi-motion/2) from the pydantic model in studio.
 
 Run from the repository root after changing `studio.motion_file.MotionModel`:
 ``.venv/bin/python scripts/write_motion_schema.py [--out PATH] [--check]``. The test suite fails
-while docs/ixi-motion-1.schema.json differs from what this writes.
+while docs/ixi-motion-2.schema.json differs from what this writes. (docs/ixi-motion-1.schema.json
+is the first format's schema, kept as it was: the studio still reads those files.)
 """
 
 import argparse
@@ -12,7 +13,7 @@ from pathlib import Path
 
 from studio.motion_file import motion_json_schema
 
-DEFAULT_OUT = Path(__file__).resolve().parent.parent / "docs" / "ixi-motion-1.schema.json"
+DEFAULT_OUT = Path(__file__).resolve().parent.parent / "docs" / "ixi-motion-2.schema.json"
 
 
 def schema_text() -> str:

@@ -1,11 +1,11 @@
-"""Motion files (format ixi-motion/1): the pydantic schema at the edge, reading, atomic writing."""
+"""Motion files (ixi-motion/2; /1 read and migrated): the pydantic schema, reading, writing."""
 
 from __future__ import annotations
 
 import json
 import os
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 from pydantic.json_schema import JsonSchemaValue
@@ -14,18 +14,25 @@ from pydantic_core.core_schema import ValidatorFunctionWrapHandler
 
 from engine.errors import IxiError
 from engine.motion import (
-    KEYFRAME_FIELDS,
     MAX_DURATION_S,
     MAX_KEYFRAMES,
     MAX_NAME_LENGTH,
-    MOTION_FIELDS,
     MOTION_FORMAT,
+    MOTION_FORMAT_1,
     NAME_PATTERN,
     Interpolation,
     Motion,
     MotionError,
 )
-from engine.motion_rules import check_keyframe_count, json_type, show_value
+from engine.motion_format import fields_at
+from engine.motion_rules import (
+    MAX_HANDLE_DT_S,
+    MAX_HANDLE_DVALUE,
+    check_keyframe_count,
+    json_type,
+    show_value,
+)
+from engine.soundtrack import MAX_OFFSET_S, MAX_TEMPO_BPM, MIN_TEMPO_BPM, SOUND_FILE_PATTERN
 from studio.atomic import write_atomic
 from studio.json_text import JsonTextError, parse_json
 
@@ -33,7 +40,7 @@ MAX_FILE_BYTES = 5_000_000
 """The largest motion file read or written, bytes (5 MB): 10,000 keyframes take about 2.7 MB."""
 SCHEMA_URI = "https://json-schema.org/draft/2020-12/schema"
 """The JSON Schema dialect of `motion_json_schema`."""
-SCHEMA_ID = "urn:ixi-studio:schema:ixi-motion:1"
+SCHEMA_ID = "urn:ixi-studio:schema:ixi-motion:2"
 """The ``$id`` of `motion_json_schema`: a URN, since the schema is served from no host."""
 _ERROR_TYPE = "ixi_motion"
 """The pydantic error type of every motion validation error: its message says the rest."""
@@ -48,12 +55,104 @@ def _number(description: str, **extra: Any) -> Any:
     return Field(strict=True, allow_inf_nan=False, description=description, json_schema_extra=extra)
 
 
+FiniteNumber = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+"""A strict, finite number, for optional number fields."""
+
+
+def _optional(description: str, alias: str | None = None, **extra: Any) -> Any:
+    """An optional field that, where given, must not be null: its schema says so (neither
+    null nor a default), and the engine refuses an explicit null."""
+
+    def schema(field: dict[str, Any]) -> None:
+        field.pop("default", None)
+        options = field.pop("anyOf", [])
+        field.update(next(o for o in options if o.get("type") != "null") if options else {})
+        field.update(extra)
+
+    return Field(None, alias=alias, description=description, json_schema_extra=schema)
+
+
+def _config(title: str) -> ConfigDict:
+    return ConfigDict(
+        extra="forbid",
+        frozen=True,
+        title=title,
+        field_title_generator=lambda name, info: info.alias or name,
+    )
+
+
+class HandleModel(BaseModel):
+    """A bezier handle: its offset from its key in time and in value."""
+
+    model_config = _config("Handle")
+
+    dt_s: float = _number(
+        "Time from the key, s: < 0 for an in-handle, > 0 for an out-handle, at least 0.0001 s "
+        "long; clamped to the segment (docs/file-format.md).",
+        minimum=-MAX_HANDLE_DT_S,
+        maximum=MAX_HANDLE_DT_S,
+    )
+    dvalue: float = _number(
+        "Value from the key, in the channel's unit (mm or degrees).",
+        minimum=-MAX_HANDLE_DVALUE,
+        maximum=MAX_HANDLE_DVALUE,
+    )
+
+
+class ChannelHandlesModel(BaseModel):
+    """One channel's handles at a keyframe; an absent one is auto."""
+
+    model_config = _config("ChannelHandles")
+
+    in_: HandleModel | None = _optional(
+        "The handle of the segment that ends at this keyframe.", alias="in"
+    )
+    out: HandleModel | None = _optional("The handle of the segment that starts at this keyframe.")
+
+
+class HandlesModel(BaseModel):
+    """A keyframe's bezier handles, per channel; a channel left out has auto handles."""
+
+    model_config = _config("Handles")
+
+    x_mm: ChannelHandlesModel | None = _optional("x, mm.")
+    y_mm: ChannelHandlesModel | None = _optional("y, mm.")
+    z_mm: ChannelHandlesModel | None = _optional("z, mm.")
+    roll_deg: ChannelHandlesModel | None = _optional("roll, degrees.")
+    pitch_deg: ChannelHandlesModel | None = _optional("pitch, degrees.")
+    yaw_deg: ChannelHandlesModel | None = _optional("yaw, degrees.")
+
+
+class SoundtrackModel(BaseModel):
+    """The sound file a motion is authored to, beside it in the library."""
+
+    model_config = _config("Soundtrack")
+
+    file: str = Field(
+        strict=True,
+        description="The sound file's name beside the motion: letters, digits, '-' and '_', "
+        "then .wav, .flac, .ogg or .mp3.",
+        json_schema_extra={"pattern": SOUND_FILE_PATTERN},
+    )
+    offset_s: float = Field(
+        0.0,
+        strict=True,
+        allow_inf_nan=False,
+        description="Where the motion starts in the sound, s (negative: the sound starts that "
+        "long after the motion).",
+        json_schema_extra={"minimum": -MAX_OFFSET_S, "maximum": MAX_OFFSET_S},
+    )
+    tempo_bpm: FiniteNumber | None = _optional(
+        "The tempo the motion is authored to, beats a minute.",
+        minimum=MIN_TEMPO_BPM,
+        maximum=MAX_TEMPO_BPM,
+    )
+
+
 class KeyframeModel(BaseModel):
     """A keyframe: a time, a pose, and the interpolation of the segment that starts here."""
 
-    model_config = ConfigDict(
-        extra="forbid", frozen=True, title="Keyframe", field_title_generator=lambda name, _: name
-    )
+    model_config = _config("Keyframe")
 
     t_s: float = _number(
         "Time from the motion's start, s: 0 for the first keyframe, then strictly increasing, "
@@ -73,16 +172,20 @@ class KeyframeModel(BaseModel):
         description="How the segment from this keyframe to the next one is interpolated; "
         "the last keyframe's is ignored."
     )
+    handles: HandlesModel | None = _optional(
+        "Bezier handles, per channel (ixi-motion/2); left out: auto."
+    )
 
 
 class MotionModel(BaseModel):
-    """An IXI-Play head motion, file format ixi-motion/1 (docs/file-format.md)."""
+    """An IXI-Play head motion, file format ixi-motion/2 (docs/file-format.md); ixi-motion/1
+    documents are read too, and migrated."""
 
-    model_config = ConfigDict(
-        extra="forbid", frozen=True, title=MOTION_FORMAT, field_title_generator=lambda name, _: name
+    model_config = _config(MOTION_FORMAT)
+
+    format: Literal["ixi-motion/2", "ixi-motion/1"] = Field(
+        description="The file format and its version."
     )
-
-    format: Literal["ixi-motion/1"] = Field(description="The file format and its version.")
     name: str = Field(
         strict=True,
         description="The motion's name and file name in the library: ASCII letters, digits, "
@@ -95,6 +198,9 @@ class MotionModel(BaseModel):
         strict=True,
         description="Whether playback wraps from the end to the start; then the last keyframe's "
         "pose must equal the first's.",
+    )
+    soundtrack: SoundtrackModel | None = _optional(
+        "The sound file the motion is authored to (ixi-motion/2)."
     )
     keyframes: list[KeyframeModel] = Field(
         description="At least 2 keyframes, in time order.",
@@ -123,7 +229,7 @@ class MotionModel(BaseModel):
 
     def to_motion(self) -> Motion:
         """The engine's motion: angles in radians, every rule checked (`MotionError`)."""
-        return Motion.from_dict(self.model_dump())
+        return Motion.from_dict(self.model_dump(by_alias=True, exclude_unset=True))
 
     @classmethod
     def from_motion(cls, motion: Motion) -> MotionModel:
@@ -194,9 +300,14 @@ def save_motion(motion: Motion, path: str | os.PathLike[str]) -> Path:
 
 
 def motion_json_schema() -> JsonSchemaValue:
-    """The JSON Schema of ``ixi-motion/1`` files (docs/ixi-motion-1.schema.json). It cannot say
-    everything: times must also increase strictly and a loop must end where it starts."""
+    """The JSON Schema of ``ixi-motion/2`` files, the ones the studio writes
+    (docs/ixi-motion-2.schema.json): `MotionModel`'s, whose ``format`` admits /1 too, with
+    ``format`` fixed to /2. It cannot say everything: times must also increase strictly, a
+    loop must end where it starts, an in-handle point back and an out-handle forward."""
     schema = MotionModel.model_json_schema()
+    written = schema["properties"]["format"]
+    del written["enum"]
+    written["const"] = MOTION_FORMAT
     return {"$schema": SCHEMA_URI, "$id": SCHEMA_ID, **schema}
 
 
@@ -212,11 +323,10 @@ def _describe(error: ErrorDetails, data: object) -> str:
     """One pydantic error as a motion message: ``keyframes[3].x_mm = "1" at t_s = 1.5 must
     be a number, not a string``."""
     loc, kind, value = error["loc"], error["type"], error.get("input")
-    at, what = "", "a motion"
-    fields: tuple[str, ...] = MOTION_FIELDS
+    at = ""
+    what, fields = fields_at(loc)
     if len(loc) >= 2 and loc[0] == "keyframes" and isinstance(loc[1], int):
         where = f"keyframes[{loc[1]}]" + "".join(f".{part}" for part in loc[2:])
-        fields, what = KEYFRAME_FIELDS, "a keyframe"
         keyframe = _keyframe(data, loc[1])
         t = keyframe.get("t_s")
         if loc[2:] and loc[2] != "t_s" and isinstance(t, int | float) and not isinstance(t, bool):
@@ -242,7 +352,10 @@ def _describe(error: ErrorDetails, data: object) -> str:
     if kind == "bool_type":
         return f"{shown} must be true or false, not {json_type(value)}"
     if kind == "literal_error":
-        return f"{shown} is not supported: it must be {show_value(MOTION_FORMAT)}"
+        return (
+            f"{shown} is not supported: it must be {show_value(MOTION_FORMAT)} or "
+            f"{show_value(MOTION_FORMAT_1)}"
+        )
     if kind == "enum":
         options = ", ".join(option.value for option in Interpolation)
         return f"{shown} must be one of {options}"

@@ -1,8 +1,11 @@
-"""The motion library on disk: a folder of ixi-motion/1 files, saved atomically, with history.
+"""The motion library on disk: a folder of motion files, saved atomically, with history.
 
-Each motion lives in ``FOLDER/NAME.json``. A save writes a temporary file, fsyncs and renames it
-over the old one (`studio.atomic`), after copying the old version into ``FOLDER/.history/NAME/``
-(the last `HISTORY_KEPT` are kept), so neither a crash nor a kill during a save loses anything.
+Each motion lives in ``FOLDER/NAME.json``: read as ixi-motion/2 or /1 (migrated on read: the
+same motion and hash), written as /2. A motion's soundtrack names a sound file beside it in the
+folder (`MotionStore.sound_path`); the store keeps the reference, not the sound. A save writes a
+temporary file, fsyncs and renames it over the old one (`studio.atomic`), after copying the old
+version into ``FOLDER/.history/NAME/`` (the last `HISTORY_KEPT` are kept), so neither a crash nor
+a kill during a save loses anything.
 Saves of one motion are serialised, across threads by a lock and across processes by an
 advisory lock file; a save or delete that names the version it started from (``base_sha256``,
 the motion's `Motion.sha256`) fails with `StoreConflictError` when another save came first, so the
@@ -119,6 +122,14 @@ class MotionStore:
 
     def path(self, name: str) -> Path:
         return self.folder / f"{check_name(name)}.json"
+
+    def sound_path(self, name: str) -> Path | None:
+        """Where the saved motion ``name``'s soundtrack file is (or would be): beside it in the
+        library; None when it has no soundtrack. Its file name is validated (no path, a sound
+        extension), so the path cannot leave the folder. Whether the file exists is not
+        checked: a sound may be copied in after the motion that names it."""
+        soundtrack = self.get(name).motion.soundtrack
+        return None if soundtrack is None else self.folder / soundtrack.file
 
     def names(self) -> list[str]:
         """The motions' names, sorted; files whose names are not motion names are ignored."""

@@ -353,7 +353,7 @@ FILE_NAMES = "(names become file names in the library)"
         (
             {"interpolations": ["linear", "spline", "hold"]},
             'keyframes[1].interpolation = "spline" at t_s = 0.5 must be one of linear, cubic, '
-            "minimum-jerk, ease-in-out, hold",
+            "minimum-jerk, ease-in-out, hold, bezier, cartoon",
         ),
         (
             {"interpolations": ["linear", "cubic"]},
@@ -498,7 +498,10 @@ def test_dict_round_trip_is_exact_for_random_motions() -> None:
 def test_canonical_json_and_sha256() -> None:
     motion = make(MIXED, seed=14)
     text = motion.canonical_json()
-    assert text == json.dumps(motion.to_dict(), sort_keys=True, separators=(",", ":"))
+    # The format in the hash is the oldest that holds the motion: /1 for this one.
+    assert motion.oldest_format == "ixi-motion/1"
+    oldest = motion.to_dict() | {"format": "ixi-motion/1"}
+    assert text == json.dumps(oldest, sort_keys=True, separators=(",", ":"))
     assert " " not in text.replace(" ", "") and "\n" not in text
     assert motion.sha256() == hashlib.sha256(text.encode("utf-8")).hexdigest()
     # Key order in the input does not matter.
@@ -544,9 +547,9 @@ def test_every_field_changes_the_hash() -> None:
     ("change", "message"),
     [
         ({"speed": 2}, "speed: unknown field; a motion has only format, name, description, "
-         "loop, keyframes"),
-        ({"format": "ixi-motion/2"}, 'format = "ixi-motion/2" is not supported: it must be '
-         '"ixi-motion/1"'),
+         "loop, soundtrack, keyframes"),
+        ({"format": "ixi-motion/3"}, 'format = "ixi-motion/3" is not supported: it must be '
+         '"ixi-motion/2" or "ixi-motion/1"'),
         ({"keyframes": {"t_s": 0}}, "keyframes must be a list, not an object"),
         ({"keyframes": [1, 2]}, "keyframes[0] must be an object, not a number"),
     ],
@@ -567,7 +570,7 @@ def test_from_dict_checks_each_keyframe() -> None:
         ({**keyframes[1], "yaw_deg": True}, "keyframes[1].yaw_deg = true at t_s = 0.5 must be a "
          "number, not a boolean"),
         ({**keyframes[1], "speed": 1}, "keyframes[1].speed: unknown field; a keyframe has only "
-         "t_s, x_mm, y_mm, z_mm, roll_deg, pitch_deg, yaw_deg, interpolation"),
+         "t_s, x_mm, y_mm, z_mm, roll_deg, pitch_deg, yaw_deg, interpolation, handles"),
         ({k: v for k, v in keyframes[1].items() if k != "z_mm"}, "keyframes[1].z_mm is missing"),
     ]  # fmt: skip
     for keyframe, message in cases:

@@ -27,11 +27,11 @@ from studio.motion_file import (
 )
 from tests.poses import box_poses
 
-SCHEMA_FILE = Path(__file__).resolve().parents[2] / "docs" / "ixi-motion-1.schema.json"
+SCHEMA_FILE = Path(__file__).resolve().parents[2] / "docs" / "ixi-motion-2.schema.json"
 
 EXAMPLE = """\
 {
-  "format": "ixi-motion/1",
+  "format": "ixi-motion/2",
   "name": "curious-nod",
   "description": "Looks up, tilts, comes back: für Kinder ✓",
   "loop": false,
@@ -177,12 +177,12 @@ def test_the_schema_file_matches_the_model() -> None:
     schema = motion_json_schema()
     assert SCHEMA_FILE.read_text("utf-8") == json.dumps(schema, indent=2, ensure_ascii=False) + "\n"
     assert schema["$schema"] == "https://json-schema.org/draft/2020-12/schema"
-    assert schema["$id"] == "urn:ixi-studio:schema:ixi-motion:1"
-    assert schema["title"] == "ixi-motion/1"
+    assert schema["$id"] == "urn:ixi-studio:schema:ixi-motion:2"
+    assert schema["title"] == "ixi-motion/2"
     assert schema["additionalProperties"] is False
     keyframe = schema["$defs"]["KeyframeModel"]
     assert keyframe["additionalProperties"] is False
-    assert list(keyframe["properties"]) == list(example()["keyframes"][0])
+    assert list(keyframe["properties"]) == [*example()["keyframes"][0], "handles"]
     assert schema["properties"]["keyframes"]["maxItems"] == MAX_KEYFRAMES
 
 
@@ -193,10 +193,11 @@ def test_the_schema_file_matches_the_model() -> None:
     ("data", "message"),
     [
         ({**example(), "speed": 2.0},
-         "speed: unknown field; a motion has only format, name, description, loop, keyframes"),
+         "speed: unknown field; a motion has only format, name, description, loop, soundtrack, "
+         "keyframes"),
         (with_keyframe(1, speed=2.0),
          "keyframes[1].speed at t_s = 0.6: unknown field; a keyframe has only t_s, x_mm, y_mm, "
-         "z_mm, roll_deg, pitch_deg, yaw_deg, interpolation"),
+         "z_mm, roll_deg, pitch_deg, yaw_deg, interpolation, handles"),
         (with_keyframe(1, x_mm="0.5"),
          'keyframes[1].x_mm = "0.5" at t_s = 0.6 must be a number, not a string'),
         (with_keyframe(2, roll_deg=True),
@@ -216,7 +217,7 @@ def test_the_schema_file_matches_the_model() -> None:
          "keyframes[0].t_s = 0.25: the first keyframe must be at t_s = 0"),
         (with_keyframe(1, interpolation="spline"),
          'keyframes[1].interpolation = "spline" at t_s = 0.6 must be one of linear, cubic, '
-         "minimum-jerk, ease-in-out, hold"),
+         "minimum-jerk, ease-in-out, hold, bezier, cartoon"),
         ({**example(), "keyframes": example()["keyframes"][:1]},
          "keyframes: 1 given, at least 2 are needed: a motion is made of the segments between "
          "keyframes, and a single keyframe makes no segment"),
@@ -229,8 +230,8 @@ def test_the_schema_file_matches_the_model() -> None:
          "loop is true, but keyframes[2].x_mm = -0.75 differs from keyframes[0].x_mm = 0: a "
          "looping motion must end where it starts (within 1e-09 mm or rad) so that playback "
          "wraps without a jump"),
-        ({**example(), "format": "ixi-motion/2"},
-         'format = "ixi-motion/2" is not supported: it must be "ixi-motion/1"'),
+        ({**example(), "format": "ixi-motion/3"},
+         'format = "ixi-motion/3" is not supported: it must be "ixi-motion/2" or "ixi-motion/1"'),
         ({k: v for k, v in example().items() if k != "keyframes"}, "keyframes is missing"),
         ({**example(), "keyframes": "none"}, "keyframes must be a list, not a string"),
         ({**example(), "keyframes": [1, 2]}, "keyframes[0] must be a JSON object, not a number "
@@ -332,7 +333,7 @@ def test_save_writes_utf8_json_with_indent_2_and_a_newline(tmp_path: Path) -> No
     raw = path.read_bytes()
     assert raw.endswith(b"}\n") and not raw.endswith(b"\n\n")
     assert "für Kinder ✓".encode() in raw
-    assert raw.startswith(b'{\n  "format": "ixi-motion/1",\n  "name"')
+    assert raw.startswith(b'{\n  "format": "ixi-motion/2",\n  "name"')
     assert os.listdir(tmp_path) == ["nod.json"]
     if os.name == "posix":
         # Not mkstemp's private 0600: an ordinary file, or the mode of the file it replaces.

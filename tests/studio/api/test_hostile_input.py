@@ -96,8 +96,9 @@ def test_small_routes_take_small_bodies(served: Served) -> None:
 
 
 def test_a_key_given_twice_is_refused_as_in_files(served: Served) -> None:
-    twice = '"format": "ixi-motion/2", "format": "ixi-motion/1"'
-    text = json.dumps(_doc()).replace('"format": "ixi-motion/1"', twice)
+    twice = '"format": "ixi-motion/1", "format": "ixi-motion/2"'
+    text = json.dumps(_doc()).replace('"format": "ixi-motion/2"', twice)
+    assert text.count('"format"') == 2
     answer = _put_text(served, "twice", text)
     assert answer.status_code == 422 and "appears twice" in answer.json()["detail"]
     assert '"format"' in answer.json()["detail"]
