@@ -188,8 +188,9 @@ class Actions:
 
     def export(self) -> None:
         motion = self.session.snapshot().motion
+        # Saved at once: without it viser shows a notification whose link must be clicked.
         self.client.send_file_download(
-            f"{motion.name}.json", motion_file_text(motion).encode("utf-8")
+            f"{motion.name}.json", motion_file_text(motion).encode("utf-8"), save_immediately=True
         )
 
     # --- the robot -----------------------------------------------------------------------

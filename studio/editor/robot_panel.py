@@ -25,7 +25,7 @@ FloatArray = npt.NDArray[np.float64]
 log = logging.getLogger(__name__)
 
 MEASURED = Style("/measured", tint=(255, 140, 0), opacity=0.5)
-"""The robot as its telemetry says it is: orange, over the commanded one."""
+"""The robot as its telemetry says it is while a motion plays: orange, over the commanded one."""
 
 POLL_S = 1.0
 """The panel reads the link's state this often besides its events: a link can be lost with
@@ -211,7 +211,10 @@ class RobotPanel:
         self.dirty = False
         state = self.state
         if self.measured is not None:
-            self.measured.visible = state is not None and state.connection == "connected"
+            # Only while a motion plays: after it, the last measured pose would sit over the
+            # editor's robot, which shows the playhead's pose.
+            live = state is not None and state.connection == "connected"
+            self.measured.visible = live and state is not None and state.activity == "playing"
         if not self.enabled or state is None:
             self.play.disabled = True
             self.reason.content = ""

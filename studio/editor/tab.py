@@ -31,6 +31,7 @@ from studio.editor.path import PathView
 from studio.editor.robot_panel import RobotEvent
 from studio.editor.robot_scene import RobotScene, Style, solve
 from studio.editor.session import Session, Snapshot
+from studio.editor.shortcuts import add_shortcuts
 from studio.editor.tab_panels import build_panels
 from studio.editor.timeline import advance
 
@@ -77,6 +78,7 @@ class Tab:
             p.plots,
         )
         self.library, self.robot_panel = p.library, p.robot_panel
+        self.shortcuts = add_shortcuts(client.gui, self)
         self._detach = session.attach(self.render)
         self.render(session.snapshot())
 
@@ -193,6 +195,9 @@ class Tab:
             sample = self.robot_panel.take_telemetry()
             if sample is not None and sample.motion == self.session.name:
                 self.plots.show_measured(sample.t_s, sample.angles_rad)
+                # The editor's robot follows the robot's play: the commanded pose beside the
+                # measured one, at the time the robot has reached.
+                self.playhead_s, self.playing, self._pose_dirty = sample.t_s, False, True
             self.robot_panel.poll(now_s)
             if self.robot_panel.dirty and self._snapshot is not None:
                 blocker = self.robot_panel.blocker_of(self._snapshot)
@@ -265,6 +270,22 @@ class Tab:
         (what was typed, or what the motion kept if it was refused), pushed to the page."""
         del applied  # either way: the page may show a value the motion does not hold
         self.show_keyframe_fields()
+
+    def undo(self) -> None:
+        self.step(self.actions.undo)
+
+    def redo(self) -> None:
+        self.step(self.actions.redo)
+
+    def delete_selected(self) -> None:
+        self.select_after_edit(self.actions.delete_keyframe(self.selected))
+
+    def pick_next(self, step: int) -> None:
+        """Select the keyframe ``step`` away from the selected one (the first if none is)."""
+        snapshot, k = self._snapshot, self.selected
+        if snapshot is not None:
+            last = len(snapshot.motion.times_s) - 1
+            self.pick(0 if k is None else min(max(k + step, 0), last))
 
     def step(self, step: Callable[[], None]) -> None:
         """Undo or redo: the motion it brings back is drawn in full."""

@@ -4,6 +4,7 @@ one thread that advances every playing tab in real time."""
 from __future__ import annotations
 
 import logging
+import math
 import threading
 import time
 from collections.abc import Callable
@@ -22,6 +23,31 @@ FRAME_RATE_HZ = 30.0
 in a headless browser can render (VISER_NOTES.md: 16–26 fps at half resolution)."""
 MAX_MARKS = 40
 """More keyframes than this (a sampled circle has 176) get no marks: they would be a smear."""
+TICK_STEPS_S = (0.1, 0.2, 0.25, 0.5, 1.0, 2.0, 5.0, 10.0, 15.0, 30.0, 60.0)
+"""The labelled ticks' spacing, the smallest that keeps at most `MAX_TICKS` of them."""
+MAX_TICKS = 8
+
+
+def time_ticks(duration_s: float) -> tuple[tuple[float, str], ...]:
+    """The slider's labelled marks: seconds at a round spacing, "0 s" to the end."""
+    step = next((s for s in TICK_STEPS_S if duration_s / s <= MAX_TICKS), TICK_STEPS_S[-1])
+    count = math.floor(duration_s / step + 1e-9)
+    return tuple((round(i * step, 3), f"{i * step:g} s") for i in range(count + 1))
+
+
+def slider_marks(
+    duration_s: float, keyframe_times_s: FloatArray
+) -> tuple[float | tuple[float, str], ...]:
+    """Labelled ticks in seconds (the slider is labelled "Time (s)"), and an unlabelled mark at
+    every keyframe while there are at most `MAX_MARKS` of them."""
+    keys: tuple[float, ...] = ()
+    if len(keyframe_times_s) <= MAX_MARKS:
+        keys = tuple(round(float(t), 3) for t in keyframe_times_s)
+    ticks = time_ticks(duration_s)
+    at = {value for value, _ in ticks}
+    return (*ticks, *(t for t in keys if t not in at))
+
+
 STEP_S = 0.01
 """The slider's step: 5 samples at 500 Hz."""
 
@@ -45,12 +71,15 @@ class TimelinePanel:
             self.loop = gui.add_checkbox("Loop", False, hint="Play again from the start at the end")
             self.readout = gui.add_markdown("")
         self._duration_s = 1.0
-        self._marks: tuple[tuple[float, str], ...] | None = None
+        self._marks: tuple[float | tuple[float, str], ...] | None = None
         inbox.on_click(self.play, on_play)
         inbox.on_value(self.loop, lambda value: on_loop(bool(value)))
 
     def _slider(
-        self, end_s: float, marks: tuple[tuple[float, str], ...] | None, order: float | None = None
+        self,
+        end_s: float,
+        marks: tuple[float | tuple[float, str], ...] | None,
+        order: float | None = None,
     ) -> viser.GuiSliderHandle[float]:
         slider = self._gui.add_slider(
             "Time (s)",
@@ -68,9 +97,7 @@ class TimelinePanel:
         """The slider's range and the keyframes' marks; a looping motion ticks Loop."""
         self._duration_s = duration_s
         end = max(STEP_S, round(duration_s / STEP_S) * STEP_S)
-        marks = None
-        if len(keyframe_times_s) <= MAX_MARKS:
-            marks = tuple((round(float(t), 3), f"{i}") for i, t in enumerate(keyframe_times_s))
+        marks = slider_marks(duration_s, keyframe_times_s)
         if marks != self._marks:
             # viser sets a slider's marks only when it is made: a new slider takes its place.
             value, order = float(self.slider.value), self.slider.order

@@ -51,7 +51,11 @@ class Browser:
     def add_notification(self, title: str, body: str, **_: Any) -> None:
         self.notes.append((title, body))
 
-    def send_file_download(self, filename: str, content: bytes) -> None:
+    def send_file_download(
+        self, filename: str, content: bytes, save_immediately: bool = False
+    ) -> None:
+        # Saved at once, or the page shows a notification whose link must be clicked too.
+        assert save_immediately
         self.downloads[filename] = content
 
 
@@ -113,7 +117,7 @@ def test_library_actions_return_the_session_to_show(actions: Actions, browser: B
 
 def test_export_downloads_the_motion_file(actions: Actions, browser: Browser) -> None:
     actions.export()
-    assert b'"ixi-motion/1"' in browser.downloads["nod-yes.json"]
+    assert b'"ixi-motion/2"' in browser.downloads["nod-yes.json"]
 
 
 class FailingRobot:

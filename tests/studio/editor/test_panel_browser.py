@@ -14,6 +14,7 @@ from playwright.sync_api import Browser, Locator, Page
 
 from studio.editor import Editor
 from studio.editor.tab import Tab
+from studio.robot.control import RobotControl
 from studio.service import Studio
 from tests.studio.editor.conftest import free_port
 from tests.studio.editor.test_browser import TIMEOUT_MS, open_page, tab_of
@@ -89,6 +90,11 @@ def _selected(tab: Tab, k: int) -> bool:
     return tab.selected == k
 
 
+def _played(robot: RobotControl) -> bool:
+    run = robot.status().run
+    return run is not None and run.outcome is not None
+
+
 def test_the_robot_panel_follows_a_reconnect_after_the_link_was_lost(
     browser: Browser, studio: Studio
 ) -> None:
@@ -117,6 +123,64 @@ def test_the_robot_panel_follows_a_reconnect_after_the_link_was_lost(
             " return b && !b.disabled; }",
             timeout=TIMEOUT_MS,
         )
+        page.close()
+    finally:
+        editor.stop()
+        robot.close()
+
+
+def test_export_downloads_the_file_on_one_click(page: Page) -> None:
+    page.get_by_text("Library", exact=True).click()
+    with page.expect_download(timeout=TIMEOUT_MS) as download:
+        page.get_by_role("button", name="Export").click()
+    assert download.value.suggested_filename == "nod-yes.json"
+
+
+def test_the_timeline_is_marked_in_seconds(page: Page) -> None:
+    """nod-yes lasts 2.56 s: ticks every half second, labelled in seconds, not keyframe
+    indices under a slider that says "Time (s)"."""
+    for label in ("0 s", "1 s", "2 s", "2.5 s"):
+        page.get_by_text(label, exact=True).first.wait_for()
+
+
+def test_the_keyboard_plays_undoes_deletes_and_steps(page: Page, editor: Editor) -> None:
+    tab = tab_of(editor)
+    session = tab.session
+    count = len(session.snapshot().motion.times_s)
+    page.locator("body").focus()  # the keys go to the page, not to a field
+    page.keyboard.press("ArrowRight")
+    until(functools.partial(_selected, tab, 1))
+    page.keyboard.press("Delete")
+    until(lambda: len(session.snapshot().motion.times_s) == count - 1)
+    page.keyboard.press("Control+z")
+    until(lambda: len(session.snapshot().motion.times_s) == count)
+    page.keyboard.press("Control+Shift+z")
+    until(lambda: len(session.snapshot().motion.times_s) == count - 1)
+    page.keyboard.press("Space")
+    until(lambda: tab.playing)
+    page.keyboard.press("Space")
+    until(lambda: not tab.playing)
+
+
+def test_a_play_on_the_robot_moves_the_editors_robot_and_leaves_no_measured_robot_after(
+    browser: Browser, studio: Studio
+) -> None:
+    from studio.editor_robot import EditorRobot
+
+    robot = patient_robot(studio)
+    robot.start()
+    editor = Editor(studio, port=free_port(), robot=EditorRobot(robot), motion="nod-yes")
+    editor.start()
+    visible = "() => window.__viserSceneTree.getState()['/measured']?.visibility"
+    try:
+        page = open_page(browser, editor)
+        page.get_by_text("Connected to twin").wait_for()
+        tab = tab_of(editor)
+        page.get_by_role("button", name="Play on robot").click()
+        until(lambda: tab.playhead_s > 0.2)  # the editor's robot follows the robot's play
+        page.wait_for_function(f"() => ({visible})() === true")
+        until(functools.partial(_played, robot))
+        page.wait_for_function(f"() => ({visible})() === false")
         page.close()
     finally:
         editor.stop()
