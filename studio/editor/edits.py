@@ -33,9 +33,26 @@ class EditError(IxiError):
 
 
 def _with(
-    motion: Motion, times: FloatArray, poses: FloatArray, kinds: list[Interpolation]
+    motion: Motion,
+    times: FloatArray,
+    poses: FloatArray,
+    kinds: list[Interpolation],
+    handles: FloatArray | None = None,
 ) -> Motion:
-    return dataclasses.replace(motion, times_s=times, poses=poses, interpolations=tuple(kinds))
+    """``motion`` with these keyframes; ``handles`` (K, 6, 2, 2) its bezier handles, or None to
+    keep the motion's (the keyframes' count unchanged)."""
+    kept = motion.handles if handles is None else handles
+    return dataclasses.replace(
+        motion, times_s=times, poses=poses, interpolations=tuple(kinds), handles=kept
+    )
+
+
+def _handles_inserted(motion: Motion, k: int) -> FloatArray | None:
+    """The motion's handles with an automatic (NaN) keyframe's inserted at k; None if it has
+    none."""
+    if motion.handles is None:
+        return None
+    return np.insert(np.array(motion.handles), k, np.nan, axis=0)
 
 
 def _index(motion: Motion, k: int) -> int:
@@ -128,7 +145,7 @@ def add_at(motion: Motion, t_s: float) -> tuple[Motion, int]:
     times = np.insert(times, k, t_new)
     poses = np.insert(poses, k, pose, axis=0)
     kinds.insert(k, kind)
-    return _with(motion, times, poses, kinds), k
+    return _with(motion, times, poses, kinds, _handles_inserted(motion, k)), k
 
 
 def duplicate(motion: Motion, k: int) -> tuple[Motion, int]:
@@ -147,7 +164,7 @@ def duplicate(motion: Motion, k: int) -> tuple[Motion, int]:
     poses = np.insert(np.array(motion.poses), k + 1, motion.poses[k], axis=0)
     kinds = list(motion.interpolations)
     kinds.insert(k + 1, kinds[k])
-    return _with(motion, new_times, poses, kinds), k + 1
+    return _with(motion, new_times, poses, kinds, _handles_inserted(motion, k + 1)), k + 1
 
 
 def delete(motion: Motion, k: int) -> Motion:
@@ -165,19 +182,21 @@ def delete(motion: Motion, k: int) -> Motion:
     poses = np.delete(np.array(motion.poses), k, axis=0)
     kinds = list(motion.interpolations)
     del kinds[k]
-    return _with(motion, times, poses, kinds)
+    handles = None if motion.handles is None else np.delete(np.array(motion.handles), k, axis=0)
+    return _with(motion, times, poses, kinds, handles)
 
 
 def mirror(motion: Motion, k: int | None = None) -> Motion:
     """Left and right swapped (`MIRROR`) for keyframe k, or for every keyframe when k is None."""
     poses = np.array(motion.poses)
-    if k is None:
-        poses *= MIRROR
-    else:
-        k = _index(motion, k)
-        poses[k] *= MIRROR
+    handles = None if motion.handles is None else np.array(motion.handles)
+    rows = slice(None) if k is None else _index(motion, k)
+    poses[rows] *= MIRROR
+    if handles is not None:
+        handles[rows, :, :, 1] *= MIRROR[:, None]  # a handle's rise turns with its channel
+    if k is not None:
         poses = _closed(motion, poses, k)
-    return _with(motion, motion.times_s.copy(), poses, list(motion.interpolations))
+    return _with(motion, motion.times_s.copy(), poses, list(motion.interpolations), handles)
 
 
 def blank(name: str, duration_s: float = 2.0) -> Motion:

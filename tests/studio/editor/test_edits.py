@@ -69,3 +69,45 @@ def test_mirror_swaps_left_and_right_and_twice_is_the_same_motion() -> None:
     twice = edits.mirror(edits.mirror(_motion()))
     assert twice.sha256() == _motion().sha256()
     assert math.isclose(edits.mirror(_motion()).poses[2, 0], 1.0)
+
+
+def _with_handles() -> Motion:
+    """`_motion` as bezier segments, keyframes 1 and 2 with handles on every channel."""
+    m = _motion()
+    handles = np.full((4, 6, 2, 2), np.nan)
+    handles[1, :, 0] = (-0.2, 0.05)  # in: 0.2 s before, 0.05 lower (mm or rad)
+    handles[1, :, 1] = (0.3, -0.05)
+    handles[2, :, 0] = (-0.25, 0.02)
+    handles[2, :, 1] = (0.25, -0.02)
+    return Motion.create("wave", m.times_s, m.poses, ["bezier"] * 4, handles=handles)
+
+
+def test_edits_that_add_or_remove_keyframes_keep_the_others_handles() -> None:
+    m = _with_handles()
+    assert m.handles is not None
+    copied, k = edits.duplicate(m, 1)
+    assert copied.handles is not None and copied.handles.shape == (5, 6, 2, 2)
+    assert np.isnan(copied.handles[k]).all()  # the copy's handles are automatic
+    np.testing.assert_array_equal(np.delete(copied.handles, k, axis=0), m.handles)
+    added, k = edits.add_at(m, 2.5)
+    assert added.handles is not None and np.isnan(added.handles[k]).all()
+    np.testing.assert_array_equal(np.delete(added.handles, k, axis=0), m.handles)
+    shorter = edits.delete(m, 1)
+    assert shorter.handles is not None
+    np.testing.assert_array_equal(shorter.handles, m.handles[[0, 2, 3]])
+
+
+def test_mirror_turns_the_handles_with_their_channels() -> None:
+    m = _with_handles()
+    assert m.handles is not None
+    one = edits.mirror(m, 1)
+    assert one.handles is not None
+    np.testing.assert_array_equal(
+        one.handles[1, :, :, 1], m.handles[1, :, :, 1] * edits.MIRROR[:, None]
+    )
+    np.testing.assert_array_equal(one.handles[1, :, :, 0], m.handles[1, :, :, 0])  # times kept
+    np.testing.assert_array_equal(one.handles[2], m.handles[2])
+    assert edits.mirror(edits.mirror(m)).sha256() == m.sha256()
+    # the mirrored motion's samples are the mirror of the motion's
+    t = np.linspace(0.0, 3.0, 301)
+    np.testing.assert_allclose(edits.mirror(m).at_time(t), m.at_time(t) * edits.MIRROR, atol=1e-12)
