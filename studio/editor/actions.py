@@ -21,6 +21,7 @@ from studio.editor import edits
 from studio.editor.context import EditorContext
 from studio.editor.derived import Derived, classes_of_review
 from studio.editor.handles import Inbox
+from studio.editor.pull import confirm_pull, describe, plan_pull
 from studio.editor.review_panel import confirm_retime
 from studio.editor.robot_panel import RobotBackend
 from studio.editor.session import Session, Snapshot
@@ -141,6 +142,36 @@ class Actions:
 
         preview(shown)
         confirm_retime(self.client.gui, self.inbox, before, after, accept, lambda: preview(None))
+
+    def pull_inside(self, k: int | None, preview: Callable[[Derived | None], None]) -> None:
+        """Keyframe ``k`` (None: every keyframe too close to the workspace's edge) pulled to the
+        nearest pose that keeps the library's margin (`studio.editor.pull`), its review handed
+        to ``preview`` beside a dialog that says how far each moves: Apply is one undo step."""
+        session = self.session
+        base = session.snapshot().motion
+        try:
+            plan = plan_pull(self.context.studio.geometry, base, k)
+            text = describe(plan, base)
+            if not plan.moved_any:
+                confirm_pull(self.client.gui, self.inbox, text, None, lambda: None)
+                return
+            r = self.context.studio.review(plan.motion, timestamping=session.timestamping)
+        except IxiError as exc:
+            self.notify_error(exc)
+            return
+        classes = classes_of_review(r)
+        shown = Derived(-1, plan.motion, r.t_s, r.poses, classes, r, time.perf_counter())
+
+        def apply() -> None:
+            def pulled(motion: Motion) -> Motion:
+                if motion.sha256() != base.sha256():
+                    raise edits.EditError("the motion changed meanwhile: pull inside again")
+                return plan.motion
+
+            self.apply(pulled, "pull inside")
+
+        preview(shown)
+        confirm_pull(self.client.gui, self.inbox, text, apply, lambda: preview(None))
 
     # --- the library ---------------------------------------------------------------------
 

@@ -76,6 +76,7 @@ class KeyframePanel:
                     ("Delete", viser.Icon.TRASH),
                     ("Mirror left/right", viser.Icon.FLIP_VERTICAL),
                     ("Mirror whole motion", viser.Icon.FLIP_VERTICAL),
+                    ("Pull inside", viser.Icon.ARROWS_MINIMIZE),
                 )
             }
         inbox.on_value(self.pick, lambda value: on_pick(index_of(str(value))))
@@ -97,7 +98,7 @@ class KeyframePanel:
         has = selected is not None and 0 <= selected < len(options)
         for handle in (self.time, self.kind, *self.fields.values()):
             handle.disabled = not has
-        for name in ("Duplicate", "Delete", "Mirror left/right"):
+        for name in ("Duplicate", "Delete", "Mirror left/right", "Pull inside"):
             self.buttons[name].disabled = not has
         if not has:
             return

@@ -125,13 +125,15 @@ def comparison(before: Review, after: Retime) -> str:
 
 
 class ReviewPanel:
-    """The folder's handles; "Make feasible" calls ``on_make_feasible``."""
+    """The folder's handles; "Make feasible" calls ``on_make_feasible``, "Pull inside"
+    ``on_pull_inside``."""
 
     def __init__(
         self,
         gui: viser.GuiApi,
         inbox: Inbox,
         on_make_feasible: Callable[[], None],
+        on_pull_inside: Callable[[], None],
         on_timestamping: Callable[[bool], None],
         timestamping: bool,
     ) -> None:
@@ -149,12 +151,20 @@ class ReviewPanel:
                 hint="Slow down the phrases that saturate the motors or track badly, keeping "
                 "the rhythm; offered only when it helps",
             )
+            self.pull_inside = gui.add_button(
+                "Pull inside",
+                icon=viser.Icon.ARROWS_MINIMIZE,
+                hint="Move every keyframe outside the workspace, or within 0.3 mm of its edge, "
+                "to the nearest pose that keeps 0.3 mm: previewed before it is applied",
+            )
         inbox.on_click(self.make_feasible, on_make_feasible)
+        inbox.on_click(self.pull_inside, on_pull_inside)
         inbox.on_value(self.timestamping, lambda value: on_timestamping(bool(value)))
 
     def show(self, review: Review | None, current: bool) -> None:
         self.text.content = verdict(review, current)
         self.make_feasible.disabled = not current or review is None or not review.warnings
+        self.pull_inside.disabled = not current or review is None or review.approved
 
 
 def confirm_retime(

@@ -23,6 +23,7 @@ class SidePanel:
         gui: viser.GuiApi,
         inbox: Inbox,
         on_make_feasible: Callable[[], None],
+        on_pull_inside: Callable[[], None],
         on_timestamping: Callable[[bool], None],
         timestamping: bool,
         measured: bool,
@@ -31,7 +32,9 @@ class SidePanel:
         self.panel = gui.add_panel()
         with self.panel.add_tab("Review", viser.Icon.CHART_LINE):
             gui.add_html(LEGEND_HTML)
-            self.review = ReviewPanel(gui, inbox, on_make_feasible, on_timestamping, timestamping)
+            self.review = ReviewPanel(
+                gui, inbox, on_make_feasible, on_pull_inside, on_timestamping, timestamping
+            )
             self.plots = Plots(gui, measured=measured)
         self.panel.dock_left()
         self.panel.set_width(SIDE_WIDTH_PX)

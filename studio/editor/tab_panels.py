@@ -115,6 +115,7 @@ def build_panels(tab: TabHost) -> Panels:
         gui,
         inbox,
         on_make_feasible=lambda: a.make_feasible(tab.show_retime),
+        on_pull_inside=lambda: a.pull_inside(None, tab.show_retime),
         on_timestamping=lambda on: tab.session.set_timestamping(on),
         timestamping=tab.session.timestamping,
         measured=robot is not None,
@@ -164,5 +165,6 @@ def keyframe_panel(tab: TabHost, gui: viser.GuiApi) -> KeyframePanel:
             "Delete": lambda: tab.select_after_edit(a.delete_keyframe(tab.selected)),
             "Mirror left/right": lambda: tab.edited(a.mirror_keyframe(tab.selected)),
             "Mirror whole motion": a.mirror_motion,
+            "Pull inside": lambda: a.pull_inside(tab.selected, tab.show_retime),
         },
     )

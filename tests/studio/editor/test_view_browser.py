@@ -15,6 +15,7 @@ from playwright.sync_api import Browser, Page
 
 from studio.editor import Editor
 from studio.editor.magnified import CENTRE_MM
+from studio.editor.path import PALETTE
 from studio.service import Studio
 from tests.studio.editor.conftest import free_port
 from tests.studio.editor.test_browser import TIMEOUT_MS, open_page, tab_of
@@ -109,3 +110,34 @@ def test_the_magnified_gizmo_moves_the_keyframe_by_the_unscaled_amount(
     after = tab.session.snapshot().motion.poses[k]
     np.testing.assert_allclose(after[:3] - before[:3], [0.0, 0.0, 4.0 / factor], atol=1e-9)
     np.testing.assert_allclose(after[3:], before[3:], atol=1e-12)  # orientation kept
+
+
+def test_pull_inside_brings_a_keyframe_dragged_out_back_green_with_the_margin(
+    browser: Browser, editor: Editor, studio: Studio
+) -> None:
+    from engine.workspace import check
+    from tests.studio.editor.test_browser import RED_NEAR_JS
+    from tests.studio.editor.test_panel_browser import number_field, pick_keyframe
+
+    page = open_page(browser, editor)
+    try:
+        tab = tab_of(editor)
+        k = 3
+        pick_keyframe(page, k)
+        until(lambda: tab.selected == k)
+        sample = round(float(tab.session.snapshot().motion.times_s[k]) * 500)
+        red = [int(v) for v in PALETTE[2]]
+        near = [sample - 40, sample + 40, *red]
+        z = number_field(page, "z: up")
+        z.fill("15")  # 15 mm up: far past the top stop
+        z.press("Tab")
+        page.wait_for_function(RED_NEAR_JS, arg=near)
+        # the Keyframe folder's (the review's pulls every keyframe, once the review is done)
+        page.get_by_role("button", name="Pull inside").last.click()
+        page.get_by_role("button", name="Apply").click()
+        page.wait_for_function(f"(a) => !({RED_NEAR_JS})(a)", arg=near)
+        pose = tab.session.snapshot().motion.poses[k]
+        assert check(studio.geometry, pose[None]).margin[0] >= 0.3
+        assert pose[2] < 15.0
+    finally:
+        page.close()
