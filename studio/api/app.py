@@ -12,7 +12,7 @@ from fastapi.middleware.cors import CORSMiddleware
 from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel
 
-from studio.api import events, motions, pull_inside, system, workspace
+from studio.api import curves_page, events, motions, pull_inside, sound, system, workspace
 from studio.api import robot as robot_routes
 from studio.api.errors import add_error_handlers
 from studio.api.guards import BearerToken, BodyLimit, SiteGuard
@@ -77,7 +77,8 @@ def create_app(
     app.state.studio = studio
     app.state.robot = robot
     app.state.editor_url = editor_url
-    for module in (system, motions, workspace, pull_inside, events, robot_routes):
+    routers = (system, motions, workspace, pull_inside, events, robot_routes, curves_page, sound)
+    for module in routers:
         app.include_router(module.router)
     add_error_handlers(app)
     _document_bodies(app, MotionModel)

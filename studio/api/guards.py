@@ -15,6 +15,7 @@ from typing import Any
 
 from studio.motion_file import MAX_FILE_BYTES
 from studio.sites import SitePolicy
+from studio.soundtrack import MAX_SOUND_BYTES
 
 Scope = MutableMapping[str, Any]
 Message = MutableMapping[str, Any]
@@ -26,13 +27,17 @@ SMALL_BODY_BYTES = 64 * 1024
 """The largest body of every route but a motion's save (64 KiB): their bodies are a name and
 a hash, or a URL."""
 _MOTION_SAVE = re.compile(r"^/api/motions/[^/]+$")
+_SOUND_UPLOAD = re.compile(r"^/api/motions/[^/]+/soundtrack$")
 
 
 def body_limit(method: str, path: str) -> int:
-    """The largest body a request may carry, bytes: a motion file's 5 MB for a motion's save,
-    `SMALL_BODY_BYTES` for everything else."""
+    """The largest body a request may carry, bytes: a motion file's 5 MB for a motion's save, a
+    sound file's `MAX_SOUND_BYTES` for a soundtrack's upload, `SMALL_BODY_BYTES` for everything
+    else."""
     if method == "PUT" and _MOTION_SAVE.match(path):
         return MAX_FILE_BYTES
+    if method == "POST" and _SOUND_UPLOAD.match(path):
+        return MAX_SOUND_BYTES
     return SMALL_BODY_BYTES
 
 
@@ -100,7 +105,9 @@ class BodyLimit:
 
 
 def _too_large(limit: int) -> str:
-    what = "a motion file's 5 MB" if limit == MAX_FILE_BYTES else "this route's limit"
+    what = {MAX_FILE_BYTES: "a motion file's 5 MB", MAX_SOUND_BYTES: "a sound file's 128 MiB"}.get(
+        limit, "this route's limit"
+    )
     return f"the request body is larger than {limit:,} bytes, {what}"
 
 

@@ -15,6 +15,7 @@ from studio.cli.kinematics import fk, ik
 from studio.cli.review import review_command
 from studio.cli.robot import push_command, twin_command
 from studio.cli.serve import serve
+from studio.cli.sound import sound
 from studio.cli.workspace import workspace
 
 
@@ -68,6 +69,7 @@ cli.add_command(review_command)
 cli.add_command(twin_command)
 cli.add_command(push_command)
 cli.add_command(serve)
+cli.add_command(sound)
 
 
 def main(argv: list[str] | None = None) -> None:
