@@ -1,4 +1,5 @@
-"""Take the editor's screenshot for the README: a library motion open, a keyframe selected.
+"""Take the editor's screenshot for the README: a library motion open, a keyframe selected, in
+the first view (the magnified path shows its colours without zooming).
 
 The editor runs on a temporary copy of the library (the screenshot never writes trajectories/),
 Debian's headless chromium renders it (software WebGL), and the picture goes to
@@ -51,10 +52,6 @@ def main() -> None:
                     notice.locator("xpath=ancestor::div[@role='alert']").first.locator(
                         "button"
                     ).first.click()
-                # Closer to the head than the first view: the path is millimetres long.
-                # (position first: viser moves the look-at point with it.)
-                tab.client.camera.position = (-16.0, 118.0, 46.0)
-                tab.client.camera.look_at = (8.0, 0.0, -10.0)
                 time.sleep(3.0)  # a few frames of software rendering after the last change
                 args.out.parent.mkdir(parents=True, exist_ok=True)
                 page.screenshot(path=str(args.out))

@@ -29,13 +29,21 @@ class _EditorPart:
     moves to the next free port when the asked one is taken."""
 
     def __init__(
-        self, studio: Studio, robot: RobotControl | None, host: str, port: int, sites: SitePolicy
+        self,
+        studio: Studio,
+        robot: RobotControl | None,
+        host: str,
+        port: int,
+        sites: SitePolicy,
+        api_url: str | None,
     ) -> None:
         from studio.editor.app import Editor  # viser only when the editor is wanted
         from studio.editor_robot import EditorRobot
 
         linked = None if robot is None else EditorRobot(robot)
-        self.editor = Editor(studio, host=host, port=port, robot=linked, sites=sites)
+        self.editor = Editor(
+            studio, host=host, port=port, robot=linked, sites=sites, api_url=api_url
+        )
         self.app: Any = None
 
     def start(self) -> None:
@@ -148,7 +156,9 @@ def serve(
     if not no_editor:
         # The editor has no token check of its own: it stays on loopback whatever --host says.
         editor_sites = SitePolicy.for_bind("127.0.0.1", allow_hosts)
-        editor = _EditorPart(studio, robot, "127.0.0.1", editor_port, editor_sites)
+        # The curve editor's link: its page calls the API, which a token would refuse.
+        api_url = None if token else f"http://{_shown(host)}:{port}"
+        editor = _EditorPart(studio, robot, "127.0.0.1", editor_port, editor_sites, api_url)
         parts.append(editor)
     sites = SitePolicy.for_bind(host, allow_hosts, cors_origins)
     app = create_app(studio, robot=robot, parts=parts, token=token, cors_origins=cors_origins,

@@ -64,8 +64,10 @@ class Editor:
         robot: RobotBackend | None = None,
         motion: str | None = None,
         sites: SitePolicy | None = None,
+        api_url: str | None = None,
     ) -> None:
         self.studio, self.host, self.robot = studio, host, robot
+        self.api_url = api_url
         self.sites = SitePolicy.for_bind(host) if sites is None else sites
         self._requested_port = port
         self._first_motion = motion

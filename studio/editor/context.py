@@ -29,6 +29,12 @@ class EditorContext(Protocol):
         ...
 
     @property
+    def api_url(self) -> str | None:
+        """The service's address (``http://127.0.0.1:8000``), for links to its pages (the
+        curve editor); None when the editor runs without one."""
+        ...
+
+    @property
     def origin(self) -> str:
         """Who the editor's own library saves (new, save as, import) come from, in `Change`."""
         ...

@@ -4,6 +4,7 @@ state, and undo and redo."""
 from __future__ import annotations
 
 from collections.abc import Callable
+from urllib.parse import quote
 
 import viser
 
@@ -39,11 +40,15 @@ class Header:
         inbox.on_click(self.undo, on_undo)
         inbox.on_click(self.redo, on_redo)
 
-    def show(self, snapshot: Snapshot) -> None:
-        """The motion's line and what undo and redo would do; call inside ``atomic()``."""
+    def show(self, snapshot: Snapshot, api_url: str | None = None) -> None:
+        """The motion's line, a link to its curves on the service at ``api_url`` (if any), and
+        what undo and redo would do; call inside ``atomic()``."""
+        curves = ""
+        if api_url is not None:
+            curves = f" · [curves ↗]({api_url}/curves?motion={quote(snapshot.name)})"
         self.text.content = (
             f"**{snapshot.name}** · {snapshot.motion.duration_s:.2f} s · "
-            f"{len(snapshot.motion.times_s)} keyframes · {save_status(snapshot)}"
+            f"{len(snapshot.motion.times_s)} keyframes · {save_status(snapshot)}{curves}"
         )
         self.undo.disabled = snapshot.undo_label is None
         self.redo.disabled = snapshot.redo_label is None

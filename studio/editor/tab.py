@@ -32,6 +32,7 @@ from studio.editor.robot_panel import RobotEvent
 from studio.editor.robot_scene import RobotScene, Style, solve
 from studio.editor.session import Session, Snapshot
 from studio.editor.shortcuts import add_shortcuts
+from studio.editor.sound_wiring import SoundWiring
 from studio.editor.tab_panels import build_panels
 from studio.editor.timeline import advance
 
@@ -67,9 +68,14 @@ class Tab:
         self._retime_preview: Derived | None = None
         self._library_dirty = False
         self._closed = False
+        self.sound = SoundWiring(
+            None, self.studio, self.actions, self.inbox, lambda: self.session.name,
+            self._rendering, context.api_url,
+        )  # fmt: skip
         with client.atomic():
             self._build_scene()
             p = build_panels(self)
+        self.sound.panel = p.sound
         self.header, self.timeline, self.keyframes = p.header, p.timeline, p.keyframes
         self.workspace, self.magnified, self.review, self.plots = (
             p.workspace,
@@ -125,7 +131,7 @@ class Tab:
                     self._drawn["review"] = d.review
             current = snapshot.review_current or self._retime_preview is not None
             self.review.show(d.review if d is not None else None, current)
-            self.header.show(snapshot)
+            self.header.show(snapshot, self.context.api_url)
             self.robot_panel.dirty = True
             self._show_pose()
             if snapshot.note and snapshot.note != self._drawn.get("note"):
@@ -142,6 +148,7 @@ class Tab:
         self.path.show_keyframes(motion.poses[:, :3], self.selected)
         self.magnified.show_keyframes(motion.poses, self.selected)
         self.keyframes.show(motion, self.selected)
+        self.sound.motion_shown(motion)
         self.timeline.show_motion(motion.duration_s, motion.times_s, motion.loop)
         if motion.loop:
             self.loop = True

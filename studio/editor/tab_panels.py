@@ -25,6 +25,8 @@ from studio.editor.review_panel import ReviewPanel
 from studio.editor.robot_panel import RobotPanel
 from studio.editor.session import Session
 from studio.editor.side_panel import SidePanel
+from studio.editor.sound_panel import SoundPanel
+from studio.editor.sound_wiring import SoundWiring
 from studio.editor.timeline import TimelinePanel
 from studio.editor.workspace_view import WorkspaceView
 
@@ -43,6 +45,7 @@ class TabHost(Protocol):
     inbox: Inbox
     selected: int | None
     playhead_s: float
+    sound: SoundWiring
 
     @property
     def session(self) -> Session: ...
@@ -83,6 +86,7 @@ class Panels:
     magnified: MagnifiedView
     review: ReviewPanel
     plots: Plots
+    sound: SoundPanel
     library: LibraryPanel
     robot_panel: RobotPanel
 
@@ -124,6 +128,14 @@ def build_panels(tab: TabHost) -> Panels:
     # never hidden behind one.
     gui.main_panel.dock_right()
     gui.main_panel.set_width(MAIN_WIDTH_PX)
+    sound = SoundPanel(
+        gui,
+        inbox,
+        on_upload=lambda filename, data: tab.sound.upload(filename, data),
+        on_tempo=lambda bpm: tab.sound.set_tempo(bpm),
+        on_estimate=lambda: tab.sound.estimate(),
+        on_snap=lambda: tab.sound.snap(),
+    )
     library = LibraryPanel(
         gui,
         inbox,
@@ -145,7 +157,16 @@ def build_panels(tab: TabHost) -> Panels:
         on_stop=a.stop,
     )
     return Panels(
-        header, timeline, keyframes, w, magnified, side.review, side.plots, library, robot_panel
+        header,
+        timeline,
+        keyframes,
+        w,
+        magnified,
+        side.review,
+        side.plots,
+        sound,
+        library,
+        robot_panel,
     )
 
 

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
+
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_ARGS = (
     "--headless",
@@ -20,3 +22,13 @@ CHROMIUM_ARGS = (
     "--disable-sync",
 )
 """Headless with software WebGL, and nothing that would reach the network."""
+
+BROWSER_TESTS = [
+    pytest.mark.browser,
+    pytest.mark.skipif(
+        not CHROMIUM.exists(),
+        reason="needs Debian's chromium at /usr/bin/chromium (apt-get install -y chromium); "
+        "never `playwright install`",
+    ),
+]
+"""A browser test module's ``pytestmark``: marked, and skipped where chromium is missing."""

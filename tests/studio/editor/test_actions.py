@@ -23,6 +23,7 @@ class Context:
 
     studio: Studio
     robot: RobotBackend | None = None
+    api_url: str | None = None
     origin: str = "editor-test"
     sessions: dict[str, Session] = field(default_factory=dict)
 

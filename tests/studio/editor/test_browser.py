@@ -24,19 +24,12 @@ from studio.editor.tab import GIZMO_SCALE_MM, Tab
 from studio.service import Studio
 from tests.studio.editor.conftest import free_port
 from tests.studio.patience import HANG_S, nodding, patient_robot, until
-from tests.support.chromium import CHROMIUM, CHROMIUM_ARGS
+from tests.support.chromium import BROWSER_TESTS, CHROMIUM, CHROMIUM_ARGS
 
 TIMEOUT_MS = round(1000 * HANG_S)
 """Every wait's bound: a hang, not a pace (software WebGL on a loaded two-core machine)."""
 
-pytestmark = [
-    pytest.mark.browser,
-    pytest.mark.skipif(
-        not CHROMIUM.exists(),
-        reason="needs Debian's chromium at /usr/bin/chromium (apt-get install -y chromium); "
-        "never `playwright install`",
-    ),
-]
+pytestmark = BROWSER_TESTS
 
 RED_NEAR_JS = """([lo, hi, r, g, b]) => {
   const node = window.__viserSceneTree.getState()['/path'];

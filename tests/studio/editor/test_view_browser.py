@@ -21,16 +21,9 @@ from tests.studio.editor.conftest import free_port
 from tests.studio.editor.test_browser import TIMEOUT_MS, open_page, tab_of
 from tests.studio.editor.test_browser import browser as browser  # the module's fixture
 from tests.studio.patience import until
-from tests.support.chromium import CHROMIUM
+from tests.support.chromium import BROWSER_TESTS
 
-pytestmark = [
-    pytest.mark.browser,
-    pytest.mark.skipif(
-        not CHROMIUM.exists(),
-        reason="needs Debian's chromium at /usr/bin/chromium (apt-get install -y chromium); "
-        "never `playwright install`",
-    ),
-]
+pytestmark = BROWSER_TESTS
 
 MAGNIFIED_DRAWN_JS = """() => {
   const n = window.__viserSceneTree.getState()['/magnified/path'];
