@@ -128,9 +128,11 @@ def test_pull_inside_brings_a_keyframe_dragged_out_back_green_with_the_margin(
         # the Keyframe folder's (the review's pulls every keyframe, once the review is done)
         page.get_by_role("button", name="Pull inside").last.click()
         page.get_by_role("button", name="Apply").click()
+        # The preview shows the pulled path (green) while the dialog is open: wait for the
+        # motion itself, then for its path.
+        until(lambda: check(studio.geometry, tab.session.snapshot().motion.poses[k : k + 1])
+              .margin[0] >= 0.3)  # fmt: skip
         page.wait_for_function(f"(a) => !({RED_NEAR_JS})(a)", arg=near)
-        pose = tab.session.snapshot().motion.poses[k]
-        assert check(studio.geometry, pose[None]).margin[0] >= 0.3
-        assert pose[2] < 15.0
+        assert tab.session.snapshot().motion.poses[k, 2] < 15.0
     finally:
         page.close()
