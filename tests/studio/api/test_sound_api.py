@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 from studio.api.guards import body_limit
-from studio.soundtrack import MAX_SOUND_BYTES
 from tests.studio import http
 from tests.studio.api.conftest import Served
 from tests.support.sound import click_track, pcm_wav
@@ -96,10 +95,6 @@ def test_missing_soundtracks_and_motions_are_404(served: Served) -> None:
     assert "no soundtrack" in http.get(f"{served.url}/api/motions/nod-yes/soundtrack").text
 
 
-@pytest.mark.skipif(
-    body_limit("POST", "/api/motions/x/soundtrack") < MAX_SOUND_BYTES,
-    reason="studio/api/guards.py's body_limit does not yet let sound uploads past 64 KiB",
-)
 def test_a_minute_of_cd_audio_uploads(served: Served) -> None:
     data = pcm_wav(click_track(100.0, 0.25, duration_s=60.0, rate_hz=44100), 44100, 2, 2)
     answer = http.post(f"{served.url}/api/motions/nod-yes/soundtrack", content=data, headers=WAV)
