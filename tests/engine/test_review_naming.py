@@ -18,17 +18,11 @@ from engine.workspace import explain
 from engine.workspace_specs import overlap_text
 
 LIBRARY = Path(__file__).resolve().parents[2] / "trajectories"
-POSE_FIELDS = ("x_mm", "y_mm", "z_mm", "roll_deg", "pitch_deg", "yaw_deg")
 
 
 def library(name: str) -> Motion:
-    """The library's ``name``: its keyframes' times, poses and interpolations, read as plain
-    JSON (the fields every version of the file format has)."""
-    keyframes = json.loads((LIBRARY / f"{name}.json").read_text(encoding="utf-8"))["keyframes"]
-    poses = np.array([[k[f] for f in POSE_FIELDS] for k in keyframes], dtype=float)
-    poses[:, 3:] = np.radians(poses[:, 3:])
-    times = [k["t_s"] for k in keyframes]
-    return Motion.create(name, times, poses, [k["interpolation"] for k in keyframes])
+    """The library's ``name``, read by the engine's own reader of the file's JSON."""
+    return Motion.from_dict(json.loads((LIBRARY / f"{name}.json").read_text(encoding="utf-8")))
 
 
 def _moved(name: str, changes: dict[int, list[float]]) -> Motion:
