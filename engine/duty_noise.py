@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import numpy.typing as npt
 from scipy import signal
@@ -29,8 +31,7 @@ def duty_noise(duty_pct: FloatArray, rate_hz: float) -> tuple[FloatArray, FloatA
     (M, 6) the same over the `NOISE_WINDOW_S` centred on each sample (shorter at the ends)."""
     if duty_pct.shape[0] < 16 or rate_hz / 2 <= NOISE_CUTOFF_HZ:
         return np.zeros(duty_pct.shape[1]), np.zeros_like(duty_pct)
-    sos = signal.butter(4, NOISE_CUTOFF_HZ, btype="highpass", fs=rate_hz, output="sos")
-    high = signal.sosfilt(sos, duty_pct - duty_pct[0], axis=0)
+    high = signal.sosfilt(_high_pass(rate_hz), duty_pct - duty_pct[0], axis=0)
     power = high * high
     rms: FloatArray = np.sqrt(np.mean(power, axis=0))
     half = max(round(NOISE_WINDOW_S * rate_hz / 2), 1)
@@ -40,6 +41,15 @@ def duty_noise(duty_pct: FloatArray, rate_hz: float) -> tuple[FloatArray, FloatA
     window = (total[high_end] - total[low]) / (high_end - low)[:, None]
     windowed: FloatArray = np.sqrt(np.maximum(window, 0.0))
     return rms, windowed
+
+
+@functools.lru_cache(maxsize=8)
+def _high_pass(rate_hz: float) -> FloatArray:
+    """The 4th-order Butterworth high-pass at `NOISE_CUTOFF_HZ` as second-order sections:
+    designed once per rate (the design costs as much as filtering a 30 s motion). scipy's
+    filter wants it writable, and reads it only."""
+    sos: FloatArray = signal.butter(4, NOISE_CUTOFF_HZ, btype="highpass", fs=rate_hz, output="sos")
+    return sos
 
 
 def noise_warning(window_pct: FloatArray, t_s: FloatArray) -> str:

@@ -30,8 +30,8 @@ from engine.kinematics import forward
 from engine.motion import CONTROL_RATE_HZ, Motion
 from engine.review_runs import InfeasibleRun, in_words, infeasible_runs, lost_reason
 from engine.review_summary import ReviewSummary
-from engine.rotations import rotation_matrices
-from engine.workspace import TESTS, Check, check, explain, transmission
+from engine.rotations import rotation_entries
+from engine.workspace import TESTS, Check, check, explain, singularity_side
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -236,7 +236,7 @@ def review(
         ),
     )
     simulated = _simulated_poses(geometry, simulation.angles, poses, result.feasible)
-    lost = _assembly_lost(geometry, simulated, result.feasible)
+    lost = _assembly_lost(geometry, simulated, simulation.angles, result.feasible)
     position_error = np.linalg.norm(simulated[:, :3] - poses[:, :3], axis=1)
     rotation_error = _rotation_angle_deg(poses, simulated)
     speed = np.gradient(references, t, axis=0) if t.size > 1 else np.zeros_like(references)
@@ -313,12 +313,16 @@ def _simulated_poses(
     return out
 
 
-def _assembly_lost(geometry: Geometry, simulated: FloatArray, feasible: BoolArray) -> BoolArray:
-    """(M,) feasible samples whose simulated pose is missing or past a parallel singularity."""
+def _assembly_lost(
+    geometry: Geometry, simulated: FloatArray, angles: FloatArray, feasible: BoolArray
+) -> BoolArray:
+    """(M,) feasible samples whose simulated pose is missing or past a parallel singularity.
+    The simulated ``angles`` are the poses' own (forward kinematics solved them): the side of
+    the singularity needs no IK."""
     lost = feasible & np.isnan(simulated).any(axis=1)
     found = feasible & ~lost
     if found.any():
-        lost[found] = transmission(geometry, simulated[found]) < 0.0
+        lost[found] = singularity_side(geometry, simulated[found], angles[found]) < 0.0
     return lost
 
 
@@ -328,9 +332,12 @@ def _rotation_angle_deg(a: FloatArray, b: FloatArray) -> FloatArray:
     ok = ~np.isnan(b).any(axis=1)
     out = np.full(a.shape[0], np.nan)
     if ok.any():
-        chord = np.linalg.norm(
-            rotation_matrices(a[ok, 3:]) - rotation_matrices(b[ok, 3:]), axis=(1, 2)
-        )
+        # Entry by entry: the nine (N, 1) columns cost a third of stacking two (N, 3, 3) sets.
+        squared = np.zeros((int(ok.sum()), 1))
+        for ra, rb in zip(rotation_entries(a[ok, 3:]), rotation_entries(b[ok, 3:]), strict=True):
+            difference = ra - rb
+            squared += difference * difference
+        chord = np.sqrt(squared[:, 0])
         out[ok] = np.degrees(2.0 * np.arcsin(np.minimum(chord / (2.0 * math.sqrt(2.0)), 1.0)))
     return out
 

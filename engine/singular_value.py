@@ -88,6 +88,14 @@ def signed_least_singular_value(
 
 
 @numba.njit(inline="always", error_model="numpy")
+def determinant_sign(matrix: FloatArray, lu: FloatArray, order: IntArray) -> float:
+    """The sign of det M of the (n, n) ``matrix``, the one `signed_least_singular_value`
+    carries: 0 where a pivot vanishes, NaN where M is not finite. ``lu`` (n, n) and ``order``
+    (n,) are scratch."""
+    return _factor(matrix, lu, order)
+
+
+@numba.njit(inline="always", error_model="numpy")
 def _factor(matrix: FloatArray, lu: FloatArray, order: IntArray) -> float:
     """PM = LU in ``lu`` (L's unit diagonal implied), P in ``order`` (row k of PM is row
     order[k] of M); returns the sign of det M, 0 where a pivot vanishes, NaN if one is NaN."""

@@ -16,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from engine import workspace_kernel
+from engine.errors import KinematicsError
 from engine.geometry import N_WHEELS, Geometry
 from engine.kinematics import checked_rows
 from engine.rotations import angular_velocity_map
@@ -175,6 +176,21 @@ def transmission(geometry: Geometry, poses: FloatArray) -> FloatArray:
     assert found is not None  # checked_rows lets finite values through only
     values: FloatArray = found[0][:, _SINGULAR_COLUMN]
     return values + kg.transmission_limit
+
+
+def singularity_side(geometry: Geometry, poses: FloatArray, angles: FloatArray) -> FloatArray:
+    """(N,) the sign of the transmission of poses (N, 6) whose wheel angles (N, 6) are known,
+    e.g. forward kinematics' answers: +1 on home's side of the parallel singularity, −1 past
+    it, 0 on it. It is `transmission`'s sign (the same LU factors decide it) without the IK,
+    the other tests or the singular value: what asks only "has the assembly flipped?" pays
+    for no more."""
+    poses = checked_rows("poses", poses)
+    angles = checked_rows("angles", angles)
+    if angles.shape != poses.shape:
+        raise KinematicsError(
+            f"angles must have the poses' shape {poses.shape}, got {angles.shape}"
+        )
+    return workspace_kernel.sides(kernel_geometry(geometry), poses, angles)
 
 
 _SINGULAR_COLUMN = [spec.test for spec in TESTS].index(Test.SINGULAR)

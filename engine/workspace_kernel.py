@@ -21,6 +21,7 @@ import numpy.typing as npt
 from engine import singular_value, workspace_margins, workspace_primitives
 from engine.geometry import N_WHEELS, Geometry
 from engine.kernel_stamp import code_stamp
+from engine.singular_value import determinant_sign
 from engine.supports import N_TUBES
 from engine.workspace_margins import (
     LAYOUT,
@@ -33,7 +34,7 @@ from engine.workspace_margins import (
     transmission,
     tubes,
 )
-from engine.workspace_primitives import rotation
+from engine.workspace_primitives import line_row, rotation
 from engine.workspace_specs import DETAIL_COLUMNS, N_MARGINS, TESTS
 
 FloatArray = npt.NDArray[np.float64]
@@ -292,3 +293,37 @@ def _summarise(
 
 
 _kernel = _compile(STAMP)
+
+
+def sides(kg: KernelGeometry, poses: FloatArray, angles: FloatArray) -> FloatArray:
+    """(N,) which side of the parallel singularity poses (N, 6) lie on, from wheel angles
+    (N, 6) already known (e.g. forward kinematics' answers): +1 home's side, −1 past it, 0 on
+    it, NaN if the line matrix is not finite. The sign of the line matrix's determinant that
+    the SINGULAR test's transmission carries, from its LU factors alone: no IK, no other test
+    and no singular value. Both arrays finite float64."""
+    out = np.empty(poses.shape[0])
+    _sides_kernel(np.ascontiguousarray(poses), np.ascontiguousarray(angles), kg.packed, out)
+    return out
+
+
+def _compile_sides(stamp: str) -> Callable[..., None]:
+    @numba.njit(cache=True, nogil=True, error_model="numpy")
+    def kernel(poses: FloatArray, angles: FloatArray, packed: FloatArray, out: FloatArray) -> None:
+        _ = stamp  # read, so that it is in the closure (see `_compile`)
+        wheels = packed[_W:_W_END].reshape((N_WHEELS, 16))
+        scalars = packed[_S:_S_END]
+        r, per_moment, home_sign = scalars[0], 1.0 / scalars[13], scalars[14]
+        lines, lu = np.empty((N_WHEELS, N_WHEELS)), np.empty((N_WHEELS, N_WHEELS))
+        order = np.empty(N_WHEELS, np.int64)
+        for n in range(poses.shape[0]):
+            x, y, z = poses[n, 0], poses[n, 1], poses[n, 2]
+            R = rotation(poses[n, 3], poses[n, 4], poses[n, 5])
+            for i in range(N_WHEELS):
+                t = math.tan(0.5 * angles[n, i])
+                line_row(wheels[i], t, r, per_moment, R, x, y, z, lines[i])
+            out[n] = home_sign * determinant_sign(lines, lu, order)
+
+    return kernel
+
+
+_sides_kernel = _compile_sides(STAMP)

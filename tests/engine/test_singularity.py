@@ -9,6 +9,7 @@ import numpy.typing as npt
 import pytest
 
 from engine import Geometry, inverse
+from engine.errors import KinematicsError
 from engine.kinematics import forward, jacobian
 from engine.motion import Motion
 from engine.review import ASSEMBLY_MODE, _assembly_lost, review
@@ -19,6 +20,7 @@ from engine.workspace import (
     check,
     explain,
     rotation_to_singularity_deg,
+    singularity_side,
     transmission,
 )
 from tests.poses import reachable_box_poses
@@ -158,10 +160,33 @@ def test_the_review_rejects_the_straight_move_naming_the_singularity(
     assert r.first_infeasible_s is not None and 5.0 < r.first_infeasible_s < 6.0
 
 
+def test_the_side_from_known_angles_is_the_transmissions_sign(geometry: Geometry) -> None:
+    # Random reachable poses, and the line from home through the singularity: both sides.
+    poses = np.concatenate([reachable_box_poses(geometry, 20_000, seed=12), _straight_line(201)])
+    angles = inverse(geometry, poses).angles
+    reachable = ~np.isnan(angles).any(axis=1)
+    poses, angles = poses[reachable], angles[reachable]
+    expected = np.sign(transmission(geometry, poses))
+    got = singularity_side(geometry, poses, angles)
+    assert (expected < 0).sum() > 50 and (expected > 0).sum() > 50  # both sides are tried
+    np.testing.assert_array_equal(got, expected)
+    # The side is the poses' with *their* angles: FK's answers for simulated angles too.
+    solved = forward(geometry, angles, initial=poses)
+    np.testing.assert_array_equal(singularity_side(geometry, solved.poses, angles), expected)
+
+
+def test_the_side_needs_angles_of_the_poses_shape(geometry: Geometry) -> None:
+    with pytest.raises(KinematicsError, match=r"angles must have the poses' shape \(2, 6\)"):
+        singularity_side(geometry, np.zeros((2, 6)), np.zeros((3, 6)))
+
+
 def test_a_simulated_head_past_the_singularity_or_nowhere_is_lost(geometry: Geometry) -> None:
     simulated = np.stack([np.zeros(6), ISSUE_POSE, np.full(6, np.nan), 0.5 * ISSUE_POSE])
     feasible = np.array([True, True, True, False])
-    lost = _assembly_lost(geometry, simulated, feasible)
+    angles = np.full_like(simulated, np.nan)
+    found = ~np.isnan(simulated).any(axis=1)
+    angles[found] = inverse(geometry, simulated[found]).angles
+    lost = _assembly_lost(geometry, simulated, angles, feasible)
     assert lost.tolist() == [False, True, True, False]
 
 
