@@ -144,9 +144,11 @@ class Studio:
 
     # --- reviews ---------------------------------------------------------------------------
 
-    def review(self, motion: Motion, timestamping: bool | None = None) -> Review:
+    def review(self, motion: Motion, timestamping: bool | None = None, keep: bool = True) -> Review:
         """The review of ``motion``, from the cache when this exact motion was reviewed with
-        the same feedback (``timestamping``; None: the studio's default)."""
+        the same feedback (``timestamping``; None: the studio's default). ``keep``: cache the
+        result; False for a drag's previews, a new motion twenty times a second that nobody
+        asks for again (each review holds several MB)."""
         stamped = self._stamped(timestamping)
         key = (motion.sha256(), self.fingerprint, self.plant, stamped)
         with self._reviews_lock:
@@ -155,6 +157,8 @@ class Studio:
                 self._reviews.move_to_end(key)
                 return cached[0]
         result = review(motion, self.geometry, plant=self.plant, timestamping=stamped)
+        if not keep:
+            return result
         with self._reviews_lock:
             self._reviews[key] = (result, time.time())
             while len(self._reviews) > REVIEWS_KEPT:

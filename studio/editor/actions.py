@@ -117,7 +117,7 @@ class Actions:
         session = self.session
         snapshot = session.snapshot()
         d = snapshot.derived
-        if not snapshot.review_current or d is None or d.review is None:
+        if not snapshot.review_current or d is None:
             return
         before, base = d.review, snapshot.motion
         try:

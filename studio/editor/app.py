@@ -43,8 +43,8 @@ class Latency:
     """How long one edit took from arriving to its path being handed to viser."""
 
     seconds: float
-    review: bool
-    """True for the full review, False for the fast path."""
+    preview: bool
+    """True for a drag's preview, False for a committed version (both reviewed in full)."""
 
 
 class Editor:
@@ -249,7 +249,7 @@ class Editor:
         return list(self._ports)
 
     def record_latency(self, seconds: float, derived: Derived) -> None:
-        self._latencies.append(Latency(seconds, derived.review is not None))
+        self._latencies.append(Latency(seconds, derived.preview))
 
     @property
     def latencies(self) -> list[Latency]:

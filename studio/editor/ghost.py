@@ -31,7 +31,7 @@ class Ghost:
         d = snapshot.derived
         shown = wanted and snapshot.review_current
         note = ""
-        if shown and d is not None and d.review is not None:
+        if shown and d is not None:
             k = d.at(t_s)
             simulated = d.review.simulated_poses[k]
             shown = bool(np.isfinite(simulated).all())

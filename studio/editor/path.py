@@ -1,5 +1,10 @@
 """The motion's path in the scene: the ring centre at every 500 Hz sample, coloured per sample
-(green feasible, amber caution, red infeasible), the keyframes as markers on it, and a legend."""
+(green feasible, amber caution, red infeasible), the keyframes as markers on it, and a legend.
+
+A long motion is drawn with at most `MAX_SEGMENTS` segments, each through every k-th sample and
+coloured by the worst class among the samples it spans: a 30 s motion's 15,000 segments would
+send 450 KB per path and per edit for more segments than a view has pixels, while a single red
+sample still turns its segment red."""
 
 from __future__ import annotations
 
@@ -24,6 +29,8 @@ MARKER_COLOR = (70, 70, 78)
 SELECTED_COLOR = (30, 110, 255)
 MARKER_RADIUS_MM = 0.55
 PATH_WIDTH_PX = 4.0
+MAX_SEGMENTS = 2_000
+"""The most segments a path is drawn with: every k-th sample, k the least that fits."""
 
 LEGEND_HTML = """
 <div style="font-size: 0.8em; line-height: 1.6">
@@ -39,16 +46,30 @@ the workspace's edge &nbsp;
 """
 
 
-def segments(poses: FloatArray) -> npt.NDArray[np.float32]:
-    """(M − 1, 2, 3) line segments between consecutive ring-centre positions, mm."""
-    p = poses[:, :3].astype(np.float32)
+def vertices(samples: int, max_segments: int = MAX_SEGMENTS) -> npt.NDArray[np.intp]:
+    """The samples the drawn path passes through: every k-th of ``samples`` (k the least that
+    keeps to ``max_segments``) and the last; all of them when they fit."""
+    step = max(1, -(-(samples - 1) // max_segments))
+    index = np.arange(0, samples, step)
+    if index[-1] != samples - 1:
+        index = np.append(index, samples - 1)
+    return index
+
+
+def segments(poses: FloatArray, max_segments: int = MAX_SEGMENTS) -> npt.NDArray[np.float32]:
+    """(S, 2, 3) line segments between the ring-centre positions at `vertices`, mm."""
+    p = poses[vertices(len(poses), max_segments), :3].astype(np.float32)
     return np.stack([p[:-1], p[1:]], axis=1)
 
 
-def segment_colors(classes: UInt8Array) -> UInt8Array:
-    """(M − 1, 2, 3) each segment's end colours: the colour of the sample at that end."""
-    c = PALETTE[classes]
-    colors: UInt8Array = np.stack([c[:-1], c[1:]], axis=1)
+def segment_colors(classes: UInt8Array, max_segments: int = MAX_SEGMENTS) -> UInt8Array:
+    """(S, 2, 3) each segment's colour at both ends: the worst class (red over amber over
+    green) of the samples it spans, both ends included."""
+    index = vertices(len(classes), max_segments)
+    within = np.maximum.reduceat(classes, index[:-1]) if len(index) > 1 else classes[:0]
+    worst = np.maximum(within, classes[index[1:]])
+    c = PALETTE[worst]
+    colors: UInt8Array = np.stack([c, c], axis=1)
     return colors
 
 

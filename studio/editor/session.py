@@ -4,7 +4,8 @@ every browser tab that shows it.
 The session is the single source of truth: tabs call its edit methods and render the
 `Snapshot`s it publishes, so two tabs on one motion always agree. One worker thread per session
 does the slow work in order: it applies the latest gizmo pose (coalescing a drag's stream of
-updates into one computation at a time), runs the fast path and the full review, and saves.
+updates into one computation at a time), reviews every version it shows (a drag's previews
+too: the whole review, not a cheaper part of it) and saves.
 """
 
 from __future__ import annotations
@@ -45,7 +46,8 @@ class Snapshot:
     committed: int
     """The version of the last committed motion (the one undo steps back from)."""
     derived: Derived | None
-    """Path data for `motion` or, while it is being computed, for an earlier version."""
+    """The review of `motion` or, while it is being computed, of an earlier version; None
+    until the first one is done."""
     dragging: frozenset[int]
     """Ids of the tabs dragging a keyframe now."""
     saved_sha256: str | None
@@ -64,9 +66,9 @@ class Snapshot:
 
     @property
     def review_current(self) -> bool:
-        """The derived data are the full review of the motion shown."""
+        """The derived data are the review of the motion shown."""
         d = self.derived
-        return d is not None and d.review is not None and d.version == self.version
+        return d is not None and d.version == self.version
 
 
 @dataclass
@@ -83,7 +85,6 @@ class _Work:
     """What the worker has to do, all coalesced: only the latest of each kind matters."""
 
     drag: _Drag | None = None
-    fast: bool = False
     review: bool = False
     save_at_s: float | None = None
     changes: list[Change] = field(default_factory=list)
@@ -105,7 +106,7 @@ class Session:
         self._saved_sha256: str | None = stored.sha256
         self._save_error = ""
         self._note = ""
-        self._work = _Work(fast=True, review=True)
+        self._work = _Work(review=True)
         self._listeners: list[Callable[[Snapshot], None]] = []
         self._closed = False
         self._timestamping = studio.timestamping
@@ -211,7 +212,7 @@ class Session:
         self._committed = self._version
         self._preview = None
         self._note = note
-        self._work.fast = self._work.review = True
+        self._work.review = True
         self._work.save_at_s = time.monotonic() + SAVE_DELAY_S
         self._lock.notify_all()
 
@@ -263,8 +264,7 @@ class Session:
     def _ready(self) -> bool:
         w = self._work
         due = w.save_at_s is not None and time.monotonic() >= w.save_at_s and not self._dragging
-        review = w.review and not self._dragging
-        return self._closed or bool(w.drag or w.changes or w.fast or review or due)
+        return self._closed or bool(w.drag or w.changes or w.review or due)
 
     def _wait_s(self) -> float | None:
         """Until the save is due; while a drag lasts, until the next gizmo event wakes us."""
@@ -274,8 +274,8 @@ class Session:
         return max(0.0, at - time.monotonic()) + 1e-3
 
     def _take(self) -> Callable[[], None]:
-        """The next job (lock held), most urgent first: a drag, a library change, the fast
-        path, the review, a save."""
+        """The next job (lock held), most urgent first: a drag, a library change, the review,
+        a save."""
         w = self._work
         if w.drag is not None:
             drag, w.drag = w.drag, None
@@ -284,12 +284,9 @@ class Session:
             change = w.changes.pop(0)
             return lambda: self._load(change)
         version, motion = self._version, self._snapshot().motion
-        if w.fast:
-            w.fast = False
-            return lambda: self._derive_fast(version, motion, time.perf_counter())
-        if w.review and not self._dragging:
+        if w.review:
             w.review = False
-            return lambda: self._derive_review(version, motion, time.perf_counter())
+            return lambda: self._derive(version, motion, time.perf_counter())
         w.save_at_s = None
         return self._save
 
@@ -306,24 +303,20 @@ class Session:
                 if motion.sha256() != base.sha256():
                     self._history.push(motion, f"move keyframe {drag.keyframe}")
                 self._changed()
-                self._work.fast = False  # derived right below, with the drag's timestamp
+                self._work.review = False  # reviewed right below, with the drag's timestamp
                 version = self._version
             else:
                 self._version += 1
                 self._preview, version = motion, self._version
-        self._derive_fast(version, motion, drag.received_s)
+        self._derive(version, motion, drag.received_s, keep=drag.end)
 
-    def _derive_fast(self, version: int, motion: Motion, received_s: float) -> None:
-        result = derived.fast(motion, version, self.studio.geometry, received_s)
+    def _derive(self, version: int, motion: Motion, received_s: float, keep: bool = True) -> None:
+        """Review ``motion`` (``keep``: in the studio's cache; not a drag's previews)."""
+        review = self.studio.review(motion, timestamping=self.timestamping, keep=keep)
         with self._lock:
+            # A later version's review may have landed first (an undo during a review).
             if self._derived is None or self._derived.version <= version:
-                self._derived = result
-
-    def _derive_review(self, version: int, motion: Motion, received_s: float) -> None:
-        review = self.studio.review(motion, timestamping=self.timestamping)
-        with self._lock:
-            if version == self._version:
-                self._derived = derived.full(motion, version, review, received_s)
+                self._derived = derived.full(motion, version, review, received_s, not keep)
 
     def _save(self) -> None:
         with self._lock:

@@ -126,7 +126,7 @@ class Tab:
                 self.magnified.show_path(d.poses, d.classes)
                 self._drawn["derived"] = recorded = d
                 self._pose_dirty = True  # the ghost follows the review
-                if d.review is not None and d.review is not self._drawn.get("review"):
+                if d.review is not self._drawn.get("review"):
                     self.plots.show_review(d.review)
                     self._drawn["review"] = d.review
             current = snapshot.review_current or self._retime_preview is not None

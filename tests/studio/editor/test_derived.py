@@ -9,7 +9,7 @@ from engine.motion import Motion
 from engine.review import review
 from studio.editor import derived, plots
 from studio.editor.derived import CAUTION, FEASIBLE, INFEASIBLE
-from studio.editor.path import PALETTE, segment_colors, segments
+from studio.editor.path import MAX_SEGMENTS, PALETTE, segment_colors, segments, vertices
 
 
 def _too_high() -> Motion:
@@ -18,15 +18,16 @@ def _too_high() -> Motion:
     return Motion.create("up", [0.0, 1.0, 2.0], poses, ["linear"] * 3)
 
 
-def test_the_fast_path_and_the_review_agree_on_what_is_red(geometry: Geometry) -> None:
+def test_the_classes_are_the_reviews_red_and_amber(geometry: Geometry) -> None:
     motion = _too_high()
-    fast = derived.fast(motion, 1, geometry)
-    full = derived.full(motion, 2, review(motion, geometry), 0.0)
-    assert np.array_equal(fast.classes == INFEASIBLE, full.classes == INFEASIBLE)
-    assert fast.classes[0] == FEASIBLE and fast.classes[500] == INFEASIBLE
+    r = review(motion, geometry)
+    full = derived.full(motion, 2, r, 0.0)
+    assert np.array_equal(full.classes == INFEASIBLE, ~r.feasible)
+    assert np.array_equal(full.classes == CAUTION, r.caution & r.feasible)
+    assert full.classes[500] == INFEASIBLE
     assert set(np.unique(full.classes)) <= {FEASIBLE, CAUTION, INFEASIBLE}
-    assert fast.review is None and full.review is not None
-    assert fast.at(1.0) == 500 and fast.at(99.0) == len(fast.t_s) - 1
+    assert full.at(1.0) == 500 and full.at(99.0) == len(full.t_s) - 1
+    assert not full.preview and derived.full(motion, 3, r, 0.0, preview=True).preview
 
 
 def test_segments_join_consecutive_samples_in_their_colours() -> None:
@@ -56,3 +57,23 @@ def test_the_envelope_keeps_every_peak_and_the_playhead_is_a_vertical_line() -> 
     assert (line[j], line[j + 1]) == (-60.0, 60.0)
     short_x, _ = plots.envelope(t[:100], values[:100])
     assert np.array_equal(short_x, t[:100])
+
+
+def test_a_long_path_is_drawn_in_few_segments_that_keep_every_red_sample() -> None:
+    samples = 15_001  # a 30 s motion at 500 Hz
+    poses = np.zeros((samples, 6))
+    poses[:, 0] = np.arange(samples)
+    classes = np.zeros(samples, dtype=np.uint8)
+    classes[7_777] = INFEASIBLE  # one red sample
+    classes[100:200] = CAUTION
+    lines, colors = segments(poses), segment_colors(classes)
+    assert lines.shape[0] == colors.shape[0] <= MAX_SEGMENTS
+    # Through every k-th sample, end to end, each segment starting where the last ended.
+    assert lines[0, 0, 0] == 0.0 and lines[-1, 1, 0] == samples - 1
+    assert np.array_equal(lines[1:, 0], lines[:-1, 1])
+    red = np.flatnonzero((colors[:, 0] == PALETTE[INFEASIBLE]).all(axis=1))
+    assert len(red) == 1 and lines[red[0], 0, 0] <= 7_777 <= lines[red[0], 1, 0]
+    amber = (colors[:, 0] == PALETTE[CAUTION]).all(axis=1)
+    spans = lines[amber][:, :, 0]
+    assert spans.min() <= 100 and spans.max() >= 199 and np.array_equal(colors[:, 0], colors[:, 1])
+    assert vertices(10).tolist() == list(range(10))

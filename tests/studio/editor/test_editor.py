@@ -86,9 +86,9 @@ def test_a_dragged_keyframe_turns_its_segment_red_then_green(
     client.wait(red_near(t_1))
     drag_z(client, np.linspace(15.0, 0.0, 8))
     client.wait(lambda s: not red_near(t_1)(s))
-    # The red came while the drag went on: from the fast path, which drew paths of its own.
-    # How fast it is depends on the machine: benchmarks/bench_editor.py measures that.
-    assert any(not latency.review for latency in editor.latencies)
+    # The red came while the drag went on: from the previews' reviews, which drew paths of
+    # their own. How fast they are depends on the machine: benchmarks/bench_editor.py says.
+    assert any(latency.preview for latency in editor.latencies)
 
 
 def test_undo_restores_the_motion_the_path_and_the_library(
