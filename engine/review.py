@@ -15,6 +15,7 @@ import dataclasses
 import functools
 import math
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -113,12 +114,12 @@ class Review:
     the top stop by 7.01 mm at worst; infeasible from 0.61 s to 1.07 s"; None when feasible.
     What the editor and the CLI show."""
 
-    @property
+    @functools.cached_property
     def feasible(self) -> BoolArray:
         """(M,) samples the robot can take: every workspace test passes and the simulated head
         stays on home's assembly mode."""
         ok: BoolArray = self.check.feasible & ~self.assembly_lost
-        return ok
+        return _read_only(ok)
 
     @property
     def approved(self) -> bool:
@@ -141,51 +142,53 @@ class Review:
         counts[ASSEMBLY_MODE] = int(np.count_nonzero(self.assembly_lost))
         return counts
 
-    @property
+    @functools.cached_property
     def caution(self) -> BoolArray:
         """(M,) feasible samples that deserve a second look: a saturated wheel, a noisy one, or
         within `LOW_MARGIN_MM` of the workspace's edge. The editor draws them amber."""
         near = self.check.margin < LOW_MARGIN_MM
-        return self.feasible & (near | self.simulation.saturated.any(axis=1) | self.noisy)
+        return _read_only(
+            self.feasible & (near | self.simulation.saturated.any(axis=1) | self.noisy)
+        )
 
-    @property
+    @functools.cached_property
     def noisy(self) -> BoolArray:
         """(M,) samples where some wheel's windowed duty noise exceeds `NOISE_WARNING_PCT`."""
         loud: BoolArray = np.any(self.noise_window_pct > NOISE_WARNING_PCT, axis=1)
-        return loud
+        return _read_only(loud)
 
-    @property
+    @functools.cached_property
     def noise_peak_pct(self) -> float:
         """The loudest window's duty noise over all wheels, %."""
         return float(self.noise_window_pct.max(initial=0.0))
 
-    @property
+    @functools.cached_property
     def saturation_fraction(self) -> FloatArray:
         """(6,) share of the samples in which each wheel's duty saturates."""
         fraction: FloatArray = self.simulation.saturated.mean(axis=0)
-        return fraction
+        return _read_only(fraction)
 
-    @property
+    @functools.cached_property
     def position_error_p95_mm(self) -> float:
         return _percentile(self.position_error_mm, 95)
 
-    @property
+    @functools.cached_property
     def position_error_max_mm(self) -> float:
         return _percentile(self.position_error_mm, 100)
 
-    @property
+    @functools.cached_property
     def rotation_error_p95_deg(self) -> float:
         return _percentile(self.rotation_error_deg, 95)
 
-    @property
+    @functools.cached_property
     def rotation_error_max_deg(self) -> float:
         return _percentile(self.rotation_error_deg, 100)
 
-    @property
+    @functools.cached_property
     def peak_wheel_speed_rad_s(self) -> float:
         return float(np.abs(self.wheel_speed_rad_s).max())
 
-    @property
+    @functools.cached_property
     def peak_wheel_acceleration_rad_s2(self) -> float:
         return float(np.abs(self.wheel_acceleration_rad_s2).max())
 
@@ -340,6 +343,15 @@ def _rotation_angle_deg(a: FloatArray, b: FloatArray) -> FloatArray:
         chord = np.sqrt(squared[:, 0])
         out[ok] = np.degrees(2.0 * np.arcsin(np.minimum(chord / (2.0 * math.sqrt(2.0)), 1.0)))
     return out
+
+
+ArrayT = TypeVar("ArrayT", bound=np.ndarray)
+
+
+def _read_only(array: ArrayT) -> ArrayT:
+    """``array``, made read-only: a cached figure is shared by every caller."""
+    array.flags.writeable = False
+    return array
 
 
 def _percentile(values: FloatArray, q: float) -> float:

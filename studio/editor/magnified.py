@@ -11,6 +11,7 @@ import numpy.typing as npt
 import viser
 
 from engine.rotations import place, rotation_matrices
+from studio.editor import path
 from studio.editor.handles import Inbox
 from studio.editor.path import PathView
 
@@ -120,12 +121,11 @@ class MagnifiedView:
         """The magnified path and the gaze's trace of samples (M, 6); inside ``atomic()``."""
         factor = choice_factor(str(self.choice.value), poses[:, :3])
         changed, self.factor = factor != self.factor, factor
-        magnified = np.zeros_like(poses)
-        magnified[:, :3] = CENTRE_MM + self.factor * poses[:, :3]
-        self.path.show_path(magnified, classes)
-        tips = np.zeros_like(poses)
-        tips[:, :3] = gaze_tips(poses)
-        self.trace.show_path(tips, classes)
+        # Reduced to the drawn vertices first: the gaze's tips cost a rotation each.
+        index = path.vertices(len(poses), path.MAX_SEGMENTS)
+        drawn, worst = poses[index], path.worst_classes(classes, index)
+        self.path.show_polyline(CENTRE_MM + self.factor * drawn[:, :3], worst)
+        self.trace.show_polyline(gaze_tips(drawn), worst)
         self.trace.visible = self.gaze.visible = bool(self.show_gaze.value)
         top = float(np.max(self.factor * poses[:, 2], initial=0.0))
         x, y, z = CENTRE_MM

@@ -56,21 +56,36 @@ def vertices(samples: int, max_segments: int = MAX_SEGMENTS) -> npt.NDArray[np.i
     return index
 
 
-def segments(poses: FloatArray, max_segments: int = MAX_SEGMENTS) -> npt.NDArray[np.float32]:
-    """(S, 2, 3) line segments between the ring-centre positions at `vertices`, mm."""
-    p = poses[vertices(len(poses), max_segments), :3].astype(np.float32)
+def worst_classes(classes: UInt8Array, index: npt.NDArray[np.intp]) -> UInt8Array:
+    """(V − 1,) the worst class (red over amber over green) of the samples between each two
+    consecutive `vertices` ``index``, both ends included."""
+    within = np.maximum.reduceat(classes, index[:-1]) if len(index) > 1 else classes[:0]
+    worst: UInt8Array = np.maximum(within, classes[index[1:]])
+    return worst
+
+
+def polyline(points: FloatArray) -> npt.NDArray[np.float32]:
+    """(V − 1, 2, 3) line segments joining consecutive points (V, 3), mm."""
+    p = points.astype(np.float32)
     return np.stack([p[:-1], p[1:]], axis=1)
 
 
-def segment_colors(classes: UInt8Array, max_segments: int = MAX_SEGMENTS) -> UInt8Array:
-    """(S, 2, 3) each segment's colour at both ends: the worst class (red over amber over
-    green) of the samples it spans, both ends included."""
-    index = vertices(len(classes), max_segments)
-    within = np.maximum.reduceat(classes, index[:-1]) if len(index) > 1 else classes[:0]
-    worst = np.maximum(within, classes[index[1:]])
+def colored(worst: UInt8Array) -> UInt8Array:
+    """(S, 2, 3) each segment's colour at both ends, from its class (S,)."""
     c = PALETTE[worst]
     colors: UInt8Array = np.stack([c, c], axis=1)
     return colors
+
+
+def segments(poses: FloatArray, max_segments: int = MAX_SEGMENTS) -> npt.NDArray[np.float32]:
+    """(S, 2, 3) line segments between the ring-centre positions at `vertices`, mm."""
+    return polyline(poses[vertices(len(poses), max_segments), :3])
+
+
+def segment_colors(classes: UInt8Array, max_segments: int = MAX_SEGMENTS) -> UInt8Array:
+    """(S, 2, 3) each segment's colour at both ends: the worst class of the samples it spans
+    (`worst_classes`)."""
+    return colored(worst_classes(classes, vertices(len(classes), max_segments)))
 
 
 class PathView:
@@ -104,7 +119,14 @@ class PathView:
 
     def show_path(self, poses: FloatArray, classes: UInt8Array) -> None:
         """Points and colours for samples (M, 6); viser resends only the arrays that changed."""
-        points, colors = segments(poses), segment_colors(classes)
+        # The module's limit read here, not bound as a default: the benchmark changes it to
+        # measure what every sample would cost.
+        index = vertices(len(poses), MAX_SEGMENTS)
+        self.show_polyline(poses[index, :3], worst_classes(classes, index))
+
+    def show_polyline(self, points_mm: FloatArray, worst: UInt8Array) -> None:
+        """A path already reduced to its vertices (V, 3) and their segments' classes (V − 1,)."""
+        points, colors = polyline(points_mm), colored(worst)
         if points.shape != self.line.points.shape:
             # The browser sizes a line's buffers when it is made: another sample count (another
             # duration) needs a new node, or it draws the old count of segments.

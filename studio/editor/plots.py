@@ -68,6 +68,12 @@ def with_playhead(
     return tuple(columns)
 
 
+def _with_levels(ys: FloatArray, *levels: float) -> FloatArray:
+    """``ys`` (P, S) with one constant column per level (a limit's line), added after the
+    envelope: the minimum and maximum of a constant need no computing."""
+    return np.column_stack([ys, np.tile(np.array(levels), (len(ys), 1))])
+
+
 @dataclass
 class _Chart:
     handle: viser.GuiUplotHandle
@@ -168,21 +174,17 @@ class Plots:
     def show_review(self, review: Review) -> None:
         """New curves; call inside the client's ``atomic()`` block."""
         t = review.t_s
-        degrees = np.degrees(review.references)
-        limits = np.column_stack([np.full(len(t), 90.0), np.full(len(t), -90.0)])
-        x, ys = envelope(t, np.column_stack([degrees, limits]))
+        x, ys = envelope(t, np.degrees(review.references))
+        ys = _with_levels(ys, 90.0, -90.0)
         if self._measured:
             self._measured_values = np.full((len(x), N_WHEELS), np.nan)
             ys = np.column_stack([ys, self._measured_values])
         self.angles.x, self.angles.ys = x, ys
-        duty = review.simulation.duty
-        band = np.column_stack([np.full(len(t), DUTY_LIMIT_PCT), np.full(len(t), -DUTY_LIMIT_PCT)])
-        self.duty.x, self.duty.ys = envelope(t, np.column_stack([duty, band]))
-        thresholds = np.column_stack(
-            [np.full(len(t), POSITION_WARNING_MM), np.full(len(t), ROTATION_WARNING_DEG)]
-        )
+        x, ys = envelope(t, review.simulation.duty)
+        self.duty.x, self.duty.ys = x, _with_levels(ys, DUTY_LIMIT_PCT, -DUTY_LIMIT_PCT)
         errors = np.column_stack([review.position_error_mm, review.rotation_error_deg])
-        self.error.x, self.error.ys = envelope(t, np.column_stack([errors, thresholds]))
+        x, ys = envelope(t, errors)
+        self.error.x, self.error.ys = x, _with_levels(ys, POSITION_WARNING_MM, ROTATION_WARNING_DEG)
         self.show_playhead(self._playhead_s)
 
     def show_measured(self, t_s: float, angles_rad: FloatArray) -> None:
