@@ -1,11 +1,13 @@
 // The curve editor and dope sheet: a motion's six channels as curves over time, coloured per
 // sample by feasibility, with keys to drag in time and value, bezier handles, snapping,
-// selection, copy/paste and undo. Plain JavaScript over the REST API (no build step):
+// selection, copy/paste and undo; the soundtrack's waveform and beat grid, and playback with
+// the sound. Plain JavaScript over the REST API (no build step):
 //   GET  /api/motions/NAME           the ixi-motion/2 document (degrees), its sha256 as the ETag
 //   GET  /api/motions/NAME/samples   the samples in file units and a class per sample
 //   PUT  /api/motions/NAME           save, If-Match the version it started from (409: conflict)
 //   GET  /api/events                 library changes: follow edits made elsewhere
-// Test hook: window.__curves (state, keyScreenPosition, handleScreenPosition, ...).
+//   GET  /api/motions/NAME/soundtrack[/analysis]   the sound for <audio>; its waveform and beat
+// Test hook: window.__curves (state, keyScreenPosition, handleScreenPosition, play, ...).
 
 const CHANNELS = ["x_mm", "y_mm", "z_mm", "roll_deg", "pitch_deg", "yaw_deg"];
 const LABELS = { x_mm: "x mm", y_mm: "y mm", z_mm: "z mm", roll_deg: "roll °", pitch_deg: "pitch °", yaw_deg: "yaw °" };
@@ -15,6 +17,9 @@ const SELECTED = "#f08c00";
 const PLAYHEAD = "#2b6cb0";
 const GUTTER = 86, RULER_H = 24, DOPE_ROW = 16, DOPE_ROWS = 7, HIT_PX = 7, SNAP_PX = 8;
 const SAVE_EVERY_MS = 100, MIN_GAP_S = 0.005, MAX_DURATION_S = 600;
+const WAVE_H = 56, WAVE_BINS = 8000, WAVE_COLOUR = "#6741d9", BEAT_LINE = "rgba(43, 108, 176, 0.16)";
+const MIN_BEAT_PX = 4; // beats closer than this on the screen are not drawn: a grey wash says nothing
+const AUDIO_WAIT_MS = 1500; // the playhead waits this long for the sound to start, then runs without it
 
 const token = new URLSearchParams(location.search).get("token");
 const authHeaders = token ? { Authorization: `Bearer ${token}` } : {};
@@ -29,9 +34,16 @@ const S = {
   selection: new Set(), active: null, playhead: 0, view: { t0: 0, t1: 1 }, ranges: {},
   drag: null, undo: [], redo: [], clipboard: null,
   saving: false, pending: false, lastSaveAt: 0, saveTimer: null, status: "", error: "",
+  sound: { key: null, analysis: null, error: "", columns: 0, peak: 1 },
+  play: { on: false, audio: "none", t0: 0, at: 0, requestedAt: 0, raf: 0 },
 };
 const canvas = $("curves");
-const ctx = canvas.getContext("2d");
+const onScreen = canvas.getContext("2d");
+// Everything but the playhead is drawn on a layer off the screen, so that playing (or moving
+// the playhead) only copies it and draws one line: the curves take far longer than a frame to
+// draw where the browser renders in software.
+const layer = document.createElement("canvas");
+const ctx = layer.getContext("2d");
 
 // ---------------------------------------------------------------- the API
 
@@ -68,6 +80,7 @@ async function load() {
   $("motion-name").textContent = S.name;
   fitView();
   say("Loaded.");
+  followSoundtrack();
   await fetchSamples();
 }
 
@@ -79,6 +92,140 @@ async function fetchSamples() {
   S.samples = answer.data;
   if (!S.drag) fitRanges();
   draw();
+}
+
+// ---------------------------------------------------------------- the soundtrack
+
+function soundtrack() { return (S.doc && S.doc.soundtrack) || null; }
+function soundOffset() { const track = soundtrack(); return track ? track.offset_s || 0 : 0; }
+
+function followSoundtrack() {
+  // The analysis costs the service a pass over the sound: ask again only when the reference
+  // changes (an import, a new tempo or offset), not after every edit of the keys.
+  const track = soundtrack(), key = track ? JSON.stringify(track) : null;
+  if (key === S.sound.key) return;
+  S.sound = { key, analysis: null, error: "", columns: 0, peak: 1 };
+  const audio = $("sound");
+  if (S.play.on) pause();
+  if (!track) { audio.removeAttribute("src"); audio.load(); draw(); return; }
+  // The version in the URL: a new import is a new file under the same name, never a cached one.
+  audio.src = withToken(`/api/motions/${encodeURIComponent(S.name)}/soundtrack?v=${S.sha}`);
+  fetchAnalysis(key);
+}
+
+async function fetchAnalysis(key) {
+  const answer = await api("GET", `/api/motions/${encodeURIComponent(S.name)}/soundtrack/analysis?bins=${WAVE_BINS}`);
+  if (S.sound.key !== key) return; // the soundtrack changed meanwhile: a later one follows
+  if (answer.ok) {
+    const wave = answer.data.waveform;
+    S.sound.analysis = answer.data;
+    S.sound.peak = Math.max(1e-6, ...wave.max.map(Math.abs), ...wave.min.map(Math.abs));
+  } else { S.sound.error = detailOf(answer); say(`No waveform: ${S.sound.error}`, "warn"); }
+  draw();
+}
+
+function beatGrid() {
+  // The analysis knows the beat's phase in the sound; without it (a sound the studio cannot
+  // read) the tempo alone is drawn, its first beat at the sound's start.
+  const track = soundtrack(), a = S.sound.analysis;
+  if (!track) return null;
+  if (a) return { period: 60 / a.tempo_bpm, phase: a.beat_offset_s, tempo: a.tempo_bpm };
+  if (!track.tempo_bpm) return null;
+  const period = 60 / track.tempo_bpm;
+  return { period, phase: (((-soundOffset()) % period) + period) % period, tempo: track.tempo_bpm };
+}
+
+function beats(t0 = 0, t1 = duration()) {
+  // The beats phase + k·period in [max(0, t0), t1], in the motion's time.
+  const grid = beatGrid(), out = [];
+  if (!grid) return out;
+  for (let k = Math.ceil((Math.max(0, t0) - grid.phase) / grid.period - 1e-9); out.length < 5000; k++) {
+    const t = grid.phase + k * grid.period;
+    if (t > t1 + 1e-9) break;
+    if (t >= 0) out.push(t);
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------- playback
+
+function togglePlay() { if (S.play.on) pause(); else play(); }
+
+function play() {
+  if (!S.doc || S.play.on) return;
+  if (S.playhead >= duration() - 1e-3) S.playhead = 0; // at the end: play from the start
+  const now = performance.now();
+  S.play = { on: true, audio: "none", t0: S.playhead, at: now, requestedAt: now, raf: 0 };
+  syncAudio(S.playhead);
+  S.play.raf = requestAnimationFrame(tick);
+  updateControls();
+}
+
+function pause() {
+  const p = S.play;
+  cancelAnimationFrame(p.raf);
+  p.on = false;
+  if (p.audio === "playing" || p.audio === "starting") p.audio = "paused";
+  $("sound").pause();
+  updateControls(); draw();
+}
+
+function syncAudio(t) {
+  // The sound to the playhead's place in it (sound time = motion time + offset_s).
+  const audio = $("sound"), p = S.play;
+  if (!soundtrack() || !audio.getAttribute("src")) { p.audio = "none"; return; }
+  const at = t + soundOffset(), end = Number.isFinite(audio.duration) ? audio.duration : Infinity;
+  if (at < 0 || at >= end) { audio.pause(); p.audio = at < 0 ? "waiting" : "ended"; return; }
+  audio.currentTime = at;
+  if (!audio.paused) return; // playing already: the seek is enough
+  p.audio = "starting"; p.requestedAt = performance.now();
+  audio.play().then(() => { if (S.play === p && p.on) p.audio = "playing"; }, (error) => refused(p, error));
+}
+
+function refused(p, error) {
+  if (S.play !== p || !p.on || error.name === "AbortError") return; // paused meanwhile
+  p.t0 = S.playhead; p.at = performance.now(); // the clock takes over where the playhead is
+  if (error.name === "NotAllowedError") {
+    p.audio = "refused";
+    say("The browser refused to play the sound (autoplay): the playhead runs without it; click Play to hear it.", "warn");
+  } else {
+    p.audio = "error";
+    say(`The sound cannot be played: ${error.message || error.name}`, "error");
+  }
+}
+
+function tick(now) {
+  const p = S.play, audio = $("sound");
+  if (!p.on) return;
+  let t;
+  if (p.audio === "playing" && !audio.paused && !audio.ended) {
+    // The sound is the clock while it plays: the playhead follows it, and the clock is kept
+    // on it so that it goes on from there when the sound ends.
+    t = audio.currentTime - soundOffset(); p.t0 = t; p.at = now;
+  } else if (p.audio === "starting" && now - p.requestedAt < AUDIO_WAIT_MS) {
+    t = p.t0; p.at = now; // hold still until the sound starts, so that both start together
+  } else {
+    if (p.audio === "playing") p.audio = "ended";
+    t = p.t0 + (now - p.at) / 1000;
+  }
+  if (p.audio === "waiting" && t + soundOffset() >= 0) syncAudio(t);
+  if (t >= duration()) {
+    if (!S.doc.loop) { S.playhead = duration(); pause(); return; }
+    t = 0; p.t0 = 0; p.at = now; syncAudio(0);
+  }
+  S.playhead = t;
+  present();
+  p.raf = requestAnimationFrame(tick);
+}
+
+function seek(t) {
+  S.playhead = Math.max(0, Math.min(duration(), t));
+  const p = S.play;
+  if (p.on) {
+    p.t0 = S.playhead; p.at = performance.now();
+    if (p.audio !== "refused" && p.audio !== "error") syncAudio(S.playhead); // asked once a play
+  }
+  present();
 }
 
 // ---------------------------------------------------------------- saving
@@ -248,7 +395,9 @@ function firstSelected() {
 function size() { return { w: canvas.clientWidth, h: canvas.clientHeight }; }
 function dopeTop() { return RULER_H; }
 function lanesTop() { return RULER_H + DOPE_ROW * DOPE_ROWS + 6; }
-function laneHeight() { return Math.max(40, (size().h - lanesTop()) / CHANNELS.length); }
+function waveHeight() { return S.sound.analysis ? WAVE_H : 0; }
+function laneHeight() { return Math.max(40, (size().h - lanesTop() - waveHeight()) / CHANNELS.length); }
+function waveTop() { return lanesTop() + CHANNELS.length * laneHeight(); }
 function laneTop(ch) { return lanesTop() + CHANNELS.indexOf(ch) * laneHeight(); }
 function pxPerS() { return (size().w - GUTTER - 12) / (S.view.t1 - S.view.t0); }
 function xOf(t) { return GUTTER + (t - S.view.t0) * pxPerS(); }
@@ -338,20 +487,35 @@ function handleScreen(k, ch, side) {
 function draw() {
   const { w, h } = size();
   const dpr = window.devicePixelRatio || 1;
-  if (canvas.width !== Math.round(w * dpr) || canvas.height !== Math.round(h * dpr)) {
-    canvas.width = Math.round(w * dpr); canvas.height = Math.round(h * dpr);
+  for (const c of [canvas, layer]) {
+    if (c.width !== Math.round(w * dpr) || c.height !== Math.round(h * dpr)) {
+      c.width = Math.round(w * dpr); c.height = Math.round(h * dpr);
+    }
   }
   ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
   ctx.clearRect(0, 0, w, h);
-  if (!S.doc) return;
-  drawLanes();
-  drawRuler();
-  drawDopeSheet();
-  CHANNELS.forEach(drawCurve);
-  CHANNELS.forEach(drawKeys);
-  drawHandles();
-  drawPlayhead();
-  drawBox();
+  if (S.doc) {
+    drawLanes();
+    drawWaveform();
+    drawBeatGrid();
+    drawRuler();
+    drawDopeSheet();
+    CHANNELS.forEach(drawCurve);
+    CHANNELS.forEach(drawKeys);
+    drawHandles();
+    drawBox();
+  }
+  present();
+}
+
+function present() {
+  // The layer as drawn last, and the playhead over it.
+  const dpr = window.devicePixelRatio || 1;
+  onScreen.setTransform(1, 0, 0, 1, 0, 0);
+  onScreen.clearRect(0, 0, canvas.width, canvas.height);
+  onScreen.drawImage(layer, 0, 0);
+  onScreen.setTransform(dpr, 0, 0, dpr, 0, 0);
+  if (S.doc) drawPlayhead(onScreen);
 }
 
 function niceStep(pixelsPerUnit, minPx) {
@@ -372,18 +536,58 @@ function drawRuler() {
     ctx.fillText(`${+t.toFixed(3)} s`, x, 13);
   }
   ctx.fillStyle = "#9aa3b0";
-  for (const t of beats()) ctx.fillRect(xOf(t), RULER_H - 4, 1, 4);
+  for (const t of visibleBeats()) ctx.fillRect(xOf(t), RULER_H - 4, 1, 4);
 }
 
-function beats() {
-  const track = S.doc.soundtrack;
-  if (!track || !track.tempo_bpm) return [];
-  const period = 60 / track.tempo_bpm, offset = track.offset_s || 0, out = [];
-  for (let k = Math.ceil(-offset / period); offset + k * period <= duration() + 1e-9 && out.length < 5000; k++) {
-    const t = offset + k * period;
-    if (t >= 0) out.push(t);
+function visibleBeats() {
+  const grid = beatGrid();
+  if (!grid || grid.period * pxPerS() < MIN_BEAT_PX) return [];
+  return beats(S.view.t0, S.view.t1);
+}
+
+function drawBeatGrid() {
+  const bottom = waveTop() + waveHeight();
+  ctx.strokeStyle = BEAT_LINE; ctx.lineWidth = 1; ctx.beginPath();
+  for (const t of visibleBeats()) {
+    const x = Math.round(xOf(t)) + 0.5;
+    if (x < GUTTER) continue;
+    ctx.moveTo(x, lanesTop()); ctx.lineTo(x, bottom);
   }
-  return out;
+  ctx.stroke();
+}
+
+function drawWaveform() {
+  // One column a pixel: the lowest and highest sample of the bins under it, in the motion's
+  // time (a bin at s seconds of the sound is at s − offset_s), scaled to the sound's peak.
+  const a = S.sound.analysis;
+  S.sound.columns = 0;
+  if (!a) return;
+  const { w } = size(), top = waveTop(), mid = top + WAVE_H / 2, wave = a.waveform, n = wave.times_s.length;
+  ctx.fillStyle = "#fbfaff"; ctx.fillRect(0, top, w, WAVE_H);
+  ctx.strokeStyle = "#d9dee6"; ctx.beginPath(); ctx.moveTo(0, top + 0.5); ctx.lineTo(w, top + 0.5); ctx.stroke();
+  ctx.fillStyle = "#1d2430"; ctx.font = "11px system-ui, sans-serif"; ctx.textAlign = "left";
+  ctx.fillText("sound", 8, top + 16);
+  ctx.fillStyle = "#5b6575"; ctx.fillText(`${+a.tempo_bpm.toFixed(1)} BPM`, 8, top + 30);
+  if (!n) return;
+  const scale = (WAVE_H / 2 - 4) / S.sound.peak, half = n > 1 ? (wave.times_s[1] - wave.times_s[0]) / 2 : a.sound.duration_s / 2;
+  const shift = soundOffset();
+  let column = null, lo = 0, hi = 0;
+  const flush = () => {
+    if (column === null) return;
+    ctx.rect(column, mid - hi * scale, 1, Math.max(1, (hi - lo) * scale));
+    S.sound.columns += 1;
+  };
+  ctx.beginPath();
+  for (let i = 0; i < n; i++) {
+    const t = wave.times_s[i] - shift;
+    const x0 = Math.max(GUTTER, Math.floor(xOf(t - half))), x1 = Math.min(w, Math.max(x0 + 1, Math.ceil(xOf(t + half))));
+    for (let x = x0; x < x1; x++) {
+      if (x !== column) { flush(); column = x; lo = wave.min[i]; hi = wave.max[i]; }
+      else { lo = Math.min(lo, wave.min[i]); hi = Math.max(hi, wave.max[i]); }
+    }
+  }
+  flush();
+  ctx.fillStyle = WAVE_COLOUR; ctx.fill(); // one path: a rectangle a column is slow in software
 }
 
 function drawDopeSheet() {
@@ -462,11 +666,11 @@ function drawHandles() {
   }
 }
 
-function drawPlayhead() {
+function drawPlayhead(c) {
   const x = xOf(S.playhead);
-  ctx.strokeStyle = PLAYHEAD; ctx.lineWidth = 1.5;
-  ctx.beginPath(); ctx.moveTo(x, 0); ctx.lineTo(x, size().h); ctx.stroke();
-  ctx.fillStyle = PLAYHEAD; ctx.beginPath(); ctx.moveTo(x - 5, 0); ctx.lineTo(x + 5, 0); ctx.lineTo(x, 8); ctx.fill();
+  c.strokeStyle = PLAYHEAD; c.lineWidth = 1.5;
+  c.beginPath(); c.moveTo(x, 0); c.lineTo(x, size().h); c.stroke();
+  c.fillStyle = PLAYHEAD; c.beginPath(); c.moveTo(x - 5, 0); c.lineTo(x + 5, 0); c.lineTo(x, 8); c.fill();
 }
 
 function drawBox() {
@@ -480,7 +684,7 @@ function drawBox() {
 // ---------------------------------------------------------------- hit testing
 
 function hitAt(x, y) {
-  if (y < RULER_H) return { kind: "ruler" };
+  if (y < RULER_H || (waveHeight() && y >= waveTop())) return { kind: "ruler" }; // the strip scrubs too
   if (S.active !== null && S.active < keyframes().length) {
     for (const side of handleSides(S.active)) for (const ch of CHANNELS) {
       const p = handleScreen(S.active, ch, side);
@@ -539,8 +743,8 @@ function onMove(event) {
   const d = S.drag;
   if (!d) return;
   const { x, y } = pointer(event);
-  if (d.kind === "scrub") movePlayhead(x);
-  else if (d.kind === "box") { d.x1 = x; d.y1 = y; boxSelect(d); }
+  if (d.kind === "scrub") { movePlayhead(x); return; } // the playhead only: no redraw
+  if (d.kind === "box") { d.x1 = x; d.y1 = y; boxSelect(d); }
   else if (d.kind === "handle") dragHandle(d, x, y);
   else if (d.kind === "key") dragKey(d, x, y, event.shiftKey);
   draw();
@@ -558,8 +762,7 @@ function onUp() {
 }
 
 function movePlayhead(x) {
-  S.playhead = Math.max(0, Math.min(duration(), tOf(x)));
-  draw();
+  seek(tOf(x));
 }
 
 function boxSelect(d) {
@@ -622,7 +825,8 @@ function clampShift(orig, dt) {
 function snapped(t) {
   const others = keyframes().filter((_, i) => !S.selection.has(i)).map((f) => f.t_s);
   let best = t, bestPx = SNAP_PX;
-  for (const c of [...others, S.playhead, ...beats()]) {
+  const near = SNAP_PX / pxPerS();
+  for (const c of [...others, S.playhead, ...beats(t - near, t + near)]) {
     const px = Math.abs(c - t) * pxPerS();
     if (px < bestPx) { best = c; bestPx = px; }
   }
@@ -653,13 +857,15 @@ function onWheel(event) {
 function onKey(event) {
   if (!S.doc || event.target.tagName === "INPUT" || event.target.tagName === "SELECT") return;
   const mod = event.ctrlKey || event.metaKey, key = event.key.toLowerCase();
-  if (mod && key === "z") undo(event.shiftKey);
+  if (key === " " && event.target.tagName === "BUTTON") return; // the button's own click
+  if (key === " " && !mod) togglePlay();
+  else if (mod && key === "z") undo(event.shiftKey);
   else if (mod && key === "y") undo(true);
   else if (mod && key === "c") copyPose();
   else if (mod && key === "v") pastePose();
   else if (mod && key === "a") { S.selection = new Set(keyframes().map((_, i) => i)); S.active = 0; }
   else if (key === "delete" || key === "backspace") deleteSelection();
-  else if (key === "home") S.playhead = 0;
+  else if (key === "home") seek(0);
   else if (key === "f") { fitView(); fitRanges(); }
   else return;
   event.preventDefault();
@@ -674,6 +880,8 @@ function updateControls() {
   $("apply-scale").disabled = S.selection.size < 2;
   $("undo").disabled = !S.undo.length;
   $("redo").disabled = !S.redo.length;
+  $("play").textContent = S.play.on ? "Pause" : "Play";
+  $("play").setAttribute("aria-pressed", String(S.play.on));
 }
 
 function wire() {
@@ -689,6 +897,7 @@ function wire() {
   $("undo").addEventListener("click", () => undo(false));
   $("redo").addEventListener("click", () => undo(true));
   $("with-review").addEventListener("change", fetchSamples);
+  $("play").addEventListener("click", () => { togglePlay(); canvas.focus(); }); // Space: not the button again
 }
 
 // ---------------------------------------------------------------- the test hook
@@ -706,14 +915,20 @@ window.__curves = {
     counts: S.samples && S.samples.counts, playhead: S.playhead,
     selection: [...S.selection].sort((a, b) => a - b), active: S.active,
     keyframes: S.doc && clone(S.doc.keyframes), undo: S.undo.length, redo: S.redo.length,
+    playing: S.play.on, audio: S.play.audio, soundTime: $("sound").currentTime,
+    sound: { loaded: S.sound.analysis !== null, error: S.sound.error, columns: S.sound.columns,
+             colour: WAVE_COLOUR, tempo: beatGrid() && beatGrid().tempo },
   }),
+  waveformBox: () => (waveHeight() ? { ...screen(GUTTER, waveTop()), width: size().w - GUTTER, height: WAVE_H } : null),
+  beats: () => (S.doc ? beats(0, duration()) : []),
+  play, pause,
   keyScreenPosition: (k, ch = null) =>
     screen(xOf(keyframes()[k].t_s), ch === null ? dopeRowY(0) : yOf(ch, keyframes()[k][ch])),
   handleScreenPosition: (k, ch, side) => { const p = handleScreen(k, ch, side); return { ...screen(p.x, p.y), shown: p.shown }; },
   handle: (k, ch, side) => handleOf(k, ch, side),
   screenPosition: (t, ch, value) => screen(xOf(t), ch === null ? dopeRowY(0) : yOf(ch, value)),
   unitsPerPixel, pixelsPerSecond: pxPerS,
-  setPlayhead: (t) => { S.playhead = t; draw(); },
+  setPlayhead: seek,
   select: (ks) => { S.selection = new Set(ks); S.active = firstSelected(); updateControls(); draw(); },
 };
 
