@@ -31,7 +31,9 @@ FloatArray = npt.NDArray[np.float64]
 log = logging.getLogger(__name__)
 
 SAVE_DELAY_S = 0.5
-"""Autosave waits this long after the last edit, so that typing a number saves once."""
+"""Autosave waits this long after the last edit, so that typing a number saves once. A drag's
+release, an undo and a redo are whole gestures: they save at once, so that the curves page and
+every other follower of the library sees them without the wait."""
 
 
 @dataclass(frozen=True)
@@ -147,7 +149,7 @@ class Session:
             if not self._history.can_undo:
                 return False
             self._history.undo()
-            self._changed()
+            self._changed(save_delay_s=0.0)
             return True
 
     def redo(self) -> bool:
@@ -155,7 +157,7 @@ class Session:
             if not self._history.can_redo:
                 return False
             self._history.redo()
-            self._changed()
+            self._changed(save_delay_s=0.0)
             return True
 
     def drag(self, tab: int, phase: str, keyframe: int, pose: FloatArray) -> None:
@@ -206,14 +208,14 @@ class Session:
 
     # --- the worker ----------------------------------------------------------------------
 
-    def _changed(self, note: str = "") -> None:
+    def _changed(self, note: str = "", save_delay_s: float = SAVE_DELAY_S) -> None:
         """A new committed motion (lock held): derive it, save it soon, tell the tabs."""
         self._version += 1
         self._committed = self._version
         self._preview = None
         self._note = note
         self._work.review = True
-        self._work.save_at_s = time.monotonic() + SAVE_DELAY_S
+        self._work.save_at_s = time.monotonic() + save_delay_s
         self._lock.notify_all()
 
     def _snapshot(self) -> Snapshot:
@@ -302,7 +304,7 @@ class Session:
             if drag.end:
                 if motion.sha256() != base.sha256():
                     self._history.push(motion, f"move keyframe {drag.keyframe}")
-                self._changed()
+                self._changed(save_delay_s=0.0)
                 self._work.review = False  # reviewed right below, with the drag's timestamp
                 version = self._version
             else:

@@ -146,3 +146,25 @@ def test_a_save_that_lost_the_race_shows_the_winner(studio: Studio, session: Ses
     assert shown.motion.sha256() == studio.store.get("nod-yes").sha256
     session.undo()
     seen.wait(lambda s: s.motion.sha256() == mine.sha256())
+
+
+def test_a_release_and_an_undo_save_at_once_while_typing_waits(
+    session: Session, studio: Studio, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Typing waits SAVE_DELAY_S (an hour here: it never comes within the test); a drag's
+    # release and an undo are whole gestures, which the curves page must see without a wait.
+    monkeypatch.setattr("studio.editor.session.SAVE_DELAY_S", 3600.0)
+    seen = Seen(session)
+    start = seen.wait(lambda s: s.review_current)
+    typed = session.apply(lambda m: _raised(m, 1, 0.5), "raise keyframe 1")
+    pose = typed.poses[2].copy()
+    session.drag(7, "start", 2, pose)
+    pose[2] += 1.0
+    session.drag(7, "end", 2, pose)
+    released = seen.wait(lambda s: s.saved and s.motion.poses[2, 2] == pytest.approx(pose[2]))
+    assert studio.store.get("nod-yes").sha256 == released.motion.sha256()
+    session.apply(lambda m: _raised(m, 1, 0.5), "raise keyframe 1 again")
+    assert not session.snapshot().saved  # typed: waits
+    assert session.undo()
+    undone = seen.wait(lambda s: s.saved and s.motion.sha256() == released.motion.sha256())
+    assert studio.store.get("nod-yes").sha256 == undone.motion.sha256() != start.motion.sha256()
