@@ -1,18 +1,20 @@
-"""Benchmark the editor's drag loop on a 30 s motion: gizmo update in, recoloured path out.
+"""Benchmark the editor on a 30 s motion: opening it, and a keyframe's drag, reviewed in full.
 
 Run from the repository root: ``python benchmarks/bench_editor.py [--json PATH] [--no-browser]``.
 The motion is bench_review's (a 30 s cubic spline through 31 seeded random keyframes, 15,001
 samples), copied into a temporary library. Keyframe 15 is dragged up and down in small steps,
-each one waiting for its path before the next, so that none is coalesced away:
+each one waiting for its path before the next, so that none is coalesced away. Every update is
+reviewed in full (IK, the six tests, the control loop, FK of the simulated wheels, warnings):
 
-- server side: from the gizmo update's arrival on viser's event loop to the recoloured path
-  handed to viser (`Editor.latencies`): the fast path (sample, IK, the five tests), the path's
-  points and colours, the robot's pose. The issue's budget: 30 ms median.
+- server side: from the gizmo update's arrival on viser's event loop to the recoloured paths,
+  ghost, charts and review handed to viser (`Editor.latencies`). The issue's budget: 30 ms.
 - the wire: from a headless client sending the update to it decoding the frame with the new
-  path (`tests.support.headless`): the server side plus viser's batching and the socket.
-- the browser (Debian's headless chromium, software WebGL): from the pointer moving the gizmo
-  to the browser's scene state holding the new path: adds chromium's own work and the 50 ms
-  throttle of viser's client on gizmo updates.
+  path (`tests.support.headless`), and the bytes it is sent per update: with the paths drawn
+  as now (`studio.editor.path.MAX_SEGMENTS`) and, side by side, through every sample.
+- the browser (Debian's headless chromium, software WebGL), from the page's own frame timing
+  (requestAnimationFrame): from navigating to the editor's URL to the first frame drawn after
+  the coloured path arrived; and from the pointer moving the gizmo to the first frame drawn
+  after the new path arrived (this adds viser's 50 ms throttle of gizmo updates).
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ from bench_review import DURATION_S, motion_30s
 from common import machine, write_json
 
 from engine.motion import Motion
-from studio.editor import Editor
+from studio.editor import Editor, path
 from studio.service import Studio
 from studio.store import MotionStore
 from tests.support.chromium import CHROMIUM, CHROMIUM_ARGS
@@ -70,8 +72,9 @@ def path_after(seen_s: float) -> Callable[[State], bool]:
     return lambda state: state.nodes["/path"].updated_s > seen_s
 
 
-def headless_drag(editor: Editor, steps: int) -> tuple[list[float], list[float]]:
-    """Server-side and wire latencies (s) of ``steps`` gizmo updates, one at a time."""
+def headless_drag(editor: Editor, steps: int) -> tuple[list[float], list[float], float]:
+    """Server-side and wire latencies (s) of ``steps`` gizmo updates, one at a time, and the
+    bytes the client was sent per update."""
     with HeadlessClient(editor.url) as client:
         client.wait(lambda s: "/path" in s.nodes and s.nodes["/path"].props["points"].size > 6, 60)
         options = client.element("Keyframe", "GuiDropdownMessage").props["options"]
@@ -79,26 +82,68 @@ def headless_drag(editor: Editor, steps: int) -> tuple[list[float], list[float]]
         (tab,) = editor.tabs()
         tab.inbox.drain()
         client.wait(lambda s: s.nodes["/gizmo"].visible and s.frames > 0)
-        time.sleep(1.0)  # let the first review finish: it would hold the worker for 40 ms
+        time.sleep(1.0)  # let the first review finish: it would hold the worker
         position = np.asarray(tab.gizmo.position, dtype=np.float64)
         wxyz = np.asarray(tab.gizmo.wxyz, dtype=np.float64)
         client.drag("/gizmo", "start", position, wxyz)
         before = len(editor.latencies)
         wire = []
+        sent_bytes = client.state.bytes
         for i in range(steps):
-            dz = 0.5 * np.sin(i)  # a new pose each time, inside the workspace
+            dz = 0.5 * np.sin(i + 1)  # a new pose each time (none the start), inside the workspace
             seen = client.node("/path").updated_s
             sent = time.perf_counter()
             client.drag("/gizmo", "update", position + dz * UP, wxyz)
             state = client.wait(path_after(seen), 10)
             wire.append(state.nodes["/path"].updated_s - sent)
+        time.sleep(0.5)  # the last update's charts and review text come after its path
+        per_update = (client.state.bytes - sent_bytes) / steps
         client.drag("/gizmo", "end", position, wxyz)
-        server = [lat.seconds for lat in editor.latencies[before:] if not lat.review]
-    return server, wire
+        server = [lat.seconds for lat in editor.latencies[before:] if lat.preview]
+        tab.inbox.drain()
+    return server, wire, per_update
+
+
+FRAME_AFTER_JS = """
+// Calls back with the time of the first animation frame that starts after ``changed()`` became
+// true in a frame: that frame drew the change, so the next one starts once it is on screen.
+window.__frameAfter = (changed, done) => {
+  const look = () => requestAnimationFrame((t) => {
+    if (changed()) requestAnimationFrame((t2) => done(t2)); else look();
+  });
+  look();
+};
+"""
+COLOURED_PATH_JS = """() => {
+  const n = window.__viserSceneTree && window.__viserSceneTree.getState()['/path'];
+  return !!n && n.message.props.colors.length > 6;
+}"""
+
+
+def browser_open(editor: Editor, opens: int) -> list[float]:
+    """From navigating to the editor's URL to the first frame after its coloured path, s."""
+    from playwright.sync_api import sync_playwright
+
+    times = []
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=list(CHROMIUM_ARGS))
+        for _ in range(opens):
+            page = browser.new_page(viewport={"width": 1280, "height": 720})
+            page.set_default_timeout(60_000)
+            page.add_init_script(
+                FRAME_AFTER_JS
+                + f"window.__frameAfter({COLOURED_PATH_JS}, (t) => {{ window.__firstPath = t; }});"
+            )
+            page.goto(editor.url + "/?fixedDpr=0.5")
+            # performance.now() counts from the navigation's start.
+            times.append(page.wait_for_function("() => window.__firstPath").json_value() / 1e3)
+            page.close()
+        browser.close()
+    return times
 
 
 def browser_drag(editor: Editor, steps: int) -> list[float]:
-    """From a pointer move on the gizmo to the browser holding the new path, s."""
+    """From a pointer move on the gizmo to the first frame after the new path, s."""
     import viser.transforms as tf
     from playwright.sync_api import sync_playwright
 
@@ -119,24 +164,21 @@ def browser_drag(editor: Editor, steps: int) -> list[float]:
             arg=float(position[2]),
         )
         time.sleep(1.0)
-        # Time stamps in the page: every pointer move, and every new path the scene receives.
-        # Time stamps in the page: every pointer move, and every new path the scene holds. The
-        # scene's updates replace the path's props; a 2 ms poll sees each one.
+        # Time stamps in the page: every pointer move, and the first frame after each new path
+        # the scene holds (its updates replace the path's props: a new array each time).
+        page.evaluate(FRAME_AFTER_JS)
         page.evaluate(
-            """(z) => {
+            """() => {
             window.__moves = []; window.__paths = [];
-            const stamp = () => window.__moves.push(performance.now());
-            window.addEventListener('pointermove', stamp, true);
+            window.addEventListener('pointermove', () => window.__moves.push(performance.now()),
+                                    true);
             const path = () => window.__viserSceneTree.getState()['/path'].message.props.points;
-            let last = path(), value = last[z];
-            setInterval(() => {
-                const points = path();
-                if (points !== last || points[z] !== value) {
-                    last = points; value = points[z]; window.__paths.push(performance.now());
-                }
-            }, 2);
-        }""",
-            KEYFRAME * 500 * 6 + 2,
+            let last = path();
+            const next = () => window.__frameAfter(
+                () => { const p = path(); const changed = p !== last; last = p; return changed; },
+                (t) => { window.__paths.push(t); next(); });
+            next();
+        }"""
         )
         camera = tab.client.camera
         box = page.locator("canvas").first.bounding_box()
@@ -178,6 +220,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--steps", type=int, default=60, help="gizmo updates to time")
     parser.add_argument("--browser-steps", type=int, default=20)
+    parser.add_argument("--opens", type=int, default=5, help="times the page is opened")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--no-browser", action="store_true", help="skip the chromium part")
     parser.add_argument("--json", metavar="PATH", help="also write the figures as JSON")
@@ -188,9 +231,17 @@ def main() -> None:
         editor.start()
         try:
             load_before = os.getloadavg()
-            server, wire = headless_drag(editor, args.steps)
+            server, wire, per_update = headless_drag(editor, args.steps)
+            drawn = path.MAX_SEGMENTS
+            path.MAX_SEGMENTS = 10**9  # every sample, as before the limit: the bytes it cost
+            try:
+                _, _, per_update_every = headless_drag(editor, max(10, args.steps // 4))
+            finally:
+                path.MAX_SEGMENTS = drawn
+            opened: list[float] = []
             browser: list[float] = []
             if not args.no_browser and CHROMIUM.exists():
+                opened = browser_open(editor, args.opens)
                 browser = browser_drag(editor, args.browser_steps)
             load_after = os.getloadavg()
         finally:
@@ -202,25 +253,41 @@ def main() -> None:
         "server": figures(server)
         | {"target_ms": TARGET_MS, "pass": statistics.median(server) * 1e3 <= TARGET_MS},
         "wire": figures(wire),
+        "bytes_per_update": {
+            "drawn": per_update,
+            "every_sample": per_update_every,
+            "max_segments": drawn,
+        },
+        "browser_open": figures(opened) if opened else None,
         "browser": figures(browser) if browser else None,
     }
-    print("IXI Motion Studio editor benchmark: drag a keyframe of a 30 s motion")
+    print("IXI Motion Studio editor benchmark: a 30 s motion, every update reviewed in full")
     print(
         f"  {report['samples']:,} samples; load average before {load_before[0]:.2f}, "
         f"after {load_after[0]:.2f}"
     )
-    print(f"{'from the gizmo update to':<52}{'median ms':>10}{'p90 ms':>9}{'max ms':>9}")
+    print(f"{'from':<58}{'median ms':>10}{'p90 ms':>9}{'max ms':>9}")
     rows = [
-        ("the path handed to viser (server side)", report["server"]),
-        ("a headless client decoding the path", report["wire"]),
+        ("a gizmo update to the reviewed path handed to viser", report["server"]),
+        ("a gizmo update to a headless client decoding the path", report["wire"]),
     ]
+    if report["browser_open"] is not None:
+        rows.append(("opening the URL to chromium's first coloured frame", report["browser_open"]))
     if report["browser"] is not None:
-        rows.append(("chromium's scene holding the path (pointer move)", report["browser"]))
+        rows.append(("a pointer move to chromium's frame with the new path", report["browser"]))
     for name, f in rows:
-        print(f"{name:<52}{f['median_ms']:>10.1f}{f['p90_ms']:>9.1f}{f['max_ms']:>9.1f}")
+        print(f"{name:<58}{f['median_ms']:>10.1f}{f['p90_ms']:>9.1f}{f['max_ms']:>9.1f}")
     verdict = "PASS" if report["server"]["pass"] else "FAIL"
     print(f"  server side ≤ {TARGET_MS:.0f} ms median: {verdict}")
-    if report["browser"] is None:
+    print(
+        f"  sent per update: {per_update / 1e3:,.0f} kB with paths of at most {drawn:,} "
+        f"segments, {per_update_every / 1e3:,.0f} kB through every sample "
+        f"({per_update_every / per_update:.1f}x)"
+    )
+    if report["browser"] is not None:
+        share = report["server"]["median_ms"] / report["browser"]["median_ms"]
+        print(f"  the server's share of the browser's drag latency: {100 * share:.0f} %")
+    else:
         print("  (browser part skipped: --no-browser, or no /usr/bin/chromium)")
     write_json(report, args.json)
 
