@@ -73,7 +73,7 @@ typecheck: $(STAMP)
 # Two worker processes, a test file each at a time (module fixtures are built once); then the
 # tests marked `solo`, alone on the machine.
 pytest: $(STAMP) debian-packages
-	$(BIN)/pytest -n 2 --dist loadfile -m "not solo"
+	$(BIN)/pytest -n 2 --dist loadfile -m "not solo" --durations=30
 	$(BIN)/pytest -m solo
 
 ## firmware: build the firmware (docs/firmware.md): the host library, the emulated Cortex-M3's
