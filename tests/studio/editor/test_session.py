@@ -82,6 +82,9 @@ def test_a_drag_is_coalesced_and_commits_once_with_its_last_pose(session: Sessio
         session.drag(7, "update", 1, pose + dz * up)
     red = seen.wait(lambda s: s.derived is not None and bool((s.derived.classes == 2).any()))
     assert red.dragging == frozenset({7})
+    # The preview is reviewed in full: the tabs' ghost, charts and warnings follow the drag.
+    assert red.derived is not None and red.derived.preview
+    assert not red.derived.review.approved and red.derived.review.worst_reason
     # 200 updates in a few ms: the worker computes the latest, not each one.
     previews = {s.version for s in seen.snapshots if s.dragging}
     assert len(previews) < 100
