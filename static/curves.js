@@ -20,6 +20,7 @@ const SAVE_EVERY_MS = 100, MIN_GAP_S = 0.005, MAX_DURATION_S = 600;
 const WAVE_H = 56, WAVE_BINS = 8000, WAVE_COLOUR = "#6741d9", BEAT_LINE = "rgba(43, 108, 176, 0.16)";
 const MIN_BEAT_PX = 4; // beats closer than this on the screen are not drawn: a grey wash says nothing
 const AUDIO_WAIT_MS = 1500; // the playhead waits this long for the sound to start, then runs without it
+const POINTS_PER_COLUMN = 2, MIN_POINTS = 1000, MAX_POINTS = 4000; // samples asked for: see samplePoints
 
 const token = new URLSearchParams(location.search).get("token");
 const authHeaders = token ? { Authorization: `Bearer ${token}` } : {};
@@ -33,7 +34,7 @@ const S = {
   doc: null, sha: null, samples: null, known: new Set(), eventSha: null,
   selection: new Set(), active: null, playhead: 0, view: { t0: 0, t1: 1 }, ranges: {},
   drag: null, undo: [], redo: [], clipboard: null,
-  saving: false, pending: false, lastSaveAt: 0, saveTimer: null, status: "", error: "",
+  saving: false, pending: false, lastSaveAt: 0, saveTimer: null, status: "", error: "", samplesSeq: 0, drawnVertices: 0,
   sound: { key: null, analysis: null, error: "", columns: 0, peak: 1 },
   play: { on: false, audio: "none", t0: 0, at: 0, requestedAt: 0, raf: 0 },
 };
@@ -44,6 +45,11 @@ const onScreen = canvas.getContext("2d");
 // draw where the browser renders in software.
 const layer = document.createElement("canvas");
 const ctx = layer.getContext("2d");
+// The curves have a layer of their own, drawn again only when the samples, the view, the
+// ranges or the size change: a drag's moves redraw the keys over the same curves.
+const curvesLayer = document.createElement("canvas");
+const cctx = curvesLayer.getContext("2d");
+let curvesKey = null;
 
 // ---------------------------------------------------------------- the API
 
@@ -71,6 +77,8 @@ function say(text, kind = "") {
 }
 
 async function load() {
+  // The samples are asked for at once: the service computes them while the motion comes.
+  const early = askSamples().catch(() => null);
   const answer = await api("GET", `/api/motions/${encodeURIComponent(S.name)}`);
   if (!answer.ok) { S.error = detailOf(answer); say(`Cannot open ${S.name}: ${S.error}`, "error"); return; }
   S.doc = answer.data;
@@ -81,15 +89,31 @@ async function load() {
   fitView();
   say("Loaded.");
   followSoundtrack();
-  await fetchSamples();
+  await fetchSamples(early);
 }
 
-async function fetchSamples() {
+function samplePoints() {
+  // The curves are drawn a pixel column at a time (drawCurve): more than two points a column
+  // of the whole motion's width would only be parsed, not seen. A thinned point carries the
+  // worst class of the samples it stands for, so no red sample is lost.
+  const columns = (size().w - GUTTER - 12) * (window.devicePixelRatio || 1);
+  return Math.round(Math.max(MIN_POINTS, Math.min(MAX_POINTS, POINTS_PER_COLUMN * columns)));
+}
+
+function askSamples() {
   const review = $("with-review").checked ? "&review=true" : "";
+  return api("GET", `/api/motions/${encodeURIComponent(S.name)}/samples?max_points=${samplePoints()}${review}`);
+}
+
+async function fetchSamples(asked = null) {
+  // ``asked``: a request sent before the version it should be of was known (load's).
   const want = S.sha;
-  const answer = await api("GET", `/api/motions/${encodeURIComponent(S.name)}/samples?max_points=4000${review}`);
-  if (!answer.ok || answer.data.sha256 !== S.sha || want !== S.sha) return; // a later one follows
+  const answer = await (asked || askSamples());
+  const current = answer && answer.ok && answer.data.sha256 === S.sha;
+  if (asked && !current && want === S.sha) return fetchSamples(); // another version: ask again
+  if (!current || want !== S.sha) return; // a later one follows
   S.samples = answer.data;
+  S.samplesSeq += 1;
   if (!S.drag) fitRanges();
   draw();
 }
@@ -235,7 +259,8 @@ function scheduleSave(now = false) {
   if (S.saving) return; // saved when the one in flight returns
   clearTimeout(S.saveTimer);
   const wait = now ? 0 : Math.max(0, S.lastSaveAt + SAVE_EVERY_MS - performance.now());
-  S.saveTimer = setTimeout(save, wait);
+  if (wait === 0) save(); // sent now, before the caller redraws (tens of ms in software)
+  else S.saveTimer = setTimeout(save, wait);
 }
 
 async function save() {
@@ -392,7 +417,15 @@ function firstSelected() {
 
 // ---------------------------------------------------------------- geometry of the canvas
 
-function size() { return { w: canvas.clientWidth, h: canvas.clientHeight }; }
+// The canvas's size, read once a draw: clientWidth is a layout read, and the geometry below
+// (xOf, yOf, ...) asks for it for every point (it cost 90 % of a redraw).
+let sized = null;
+function size() { return sized || { w: canvas.clientWidth, h: canvas.clientHeight }; }
+function withSize(fn) {
+  const outer = sized;
+  sized = outer || { w: canvas.clientWidth, h: canvas.clientHeight };
+  try { fn(); } finally { sized = outer; }
+}
 function dopeTop() { return RULER_H; }
 function lanesTop() { return RULER_H + DOPE_ROW * DOPE_ROWS + 6; }
 function waveHeight() { return S.sound.analysis ? WAVE_H : 0; }
@@ -484,10 +517,12 @@ function handleScreen(k, ch, side) {
 
 // ---------------------------------------------------------------- drawing
 
-function draw() {
+function draw() { withSize(drawAll); }
+
+function drawAll() {
   const { w, h } = size();
   const dpr = window.devicePixelRatio || 1;
-  for (const c of [canvas, layer]) {
+  for (const c of [canvas, layer, curvesLayer]) {
     if (c.width !== Math.round(w * dpr) || c.height !== Math.round(h * dpr)) {
       c.width = Math.round(w * dpr); c.height = Math.round(h * dpr);
     }
@@ -500,7 +535,7 @@ function draw() {
     drawBeatGrid();
     drawRuler();
     drawDopeSheet();
-    CHANNELS.forEach(drawCurve);
+    drawCurves();
     CHANNELS.forEach(drawKeys);
     drawHandles();
     drawBox();
@@ -508,7 +543,9 @@ function draw() {
   present();
 }
 
-function present() {
+function present() { withSize(presentLayer); }
+
+function presentLayer() {
   // The layer as drawn last, and the playhead over it.
   const dpr = window.devicePixelRatio || 1;
   onScreen.setTransform(1, 0, 0, 1, 0, 0);
@@ -626,22 +663,84 @@ function drawLanes() {
   });
 }
 
-function drawCurve(ch) {
-  const s = S.samples;
-  if (!s) return;
-  const values = s.channels[ch];
-  ctx.lineWidth = 2;
-  ctx.save(); ctx.beginPath(); ctx.rect(GUTTER, laneTop(ch), size().w, laneHeight()); ctx.clip();
-  let run = 0; // one path per run of samples of the same class
-  for (let i = 1; i <= s.t_s.length; i++) {
-    if (i < s.t_s.length && s.classes[i] === s.classes[run]) continue;
-    ctx.beginPath(); ctx.strokeStyle = CLASS_COLOURS[s.classes[run]];
-    ctx.moveTo(xOf(s.t_s[run]), yOf(ch, values[run]));
-    for (let j = run + 1; j <= Math.min(i, s.t_s.length - 1); j++) ctx.lineTo(xOf(s.t_s[j]), yOf(ch, values[j]));
-    ctx.stroke();
-    run = i;
+function drawCurves() {
+  const { w, h } = size(), dpr = window.devicePixelRatio || 1;
+  const key = JSON.stringify([S.samplesSeq, w, h, dpr, S.view, S.ranges, waveHeight()]);
+  if (key !== curvesKey) {
+    curvesKey = key;
+    cctx.setTransform(1, 0, 0, 1, 0, 0);
+    cctx.clearRect(0, 0, curvesLayer.width, curvesLayer.height);
+    cctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+    S.drawnVertices = 0;
+    CHANNELS.forEach(drawCurve);
   }
-  ctx.restore();
+  ctx.save(); ctx.setTransform(1, 0, 0, 1, 0, 0); ctx.drawImage(curvesLayer, 0, 0); ctx.restore();
+}
+
+function drawCurve(ch) {
+  // The curve decimated to the canvas's pixel columns (device pixels): per column its first,
+  // lowest, highest and last sample, in their order, so that the line through them covers the
+  // pixels that a line through every sample would; each column coloured by the worst class
+  // among its samples, so that a single red sample still shows. One path a class (a column's
+  // vertices and the segment to the next column), red drawn last, on top.
+  const s = S.samples;
+  if (!s || !s.t_s.length) return;
+  const { vx, vy, starts, classes } = envelope(ch);
+  S.drawnVertices += vx.length;
+  cctx.lineWidth = 2;
+  cctx.save(); cctx.beginPath(); cctx.rect(GUTTER, laneTop(ch), size().w, laneHeight()); cctx.clip();
+  cctx.lineJoin = "round"; cctx.lineCap = "round"; // a one-column red run shows as a dot, not a sliver
+  for (let kind = 0; kind < CLASS_COLOURS.length; kind++) {
+    cctx.beginPath(); cctx.strokeStyle = CLASS_COLOURS[kind];
+    let any = false;
+    for (let c = 0; c < classes.length; c++) {
+      if (classes[c] !== kind) continue;
+      const from = starts[c], to = c + 1 < classes.length ? starts[c + 1] : vx.length - 1;
+      if (c === 0 || classes[c - 1] !== kind) cctx.moveTo(vx[from], vy[from]);
+      for (let j = from + 1; j <= to; j++) cctx.lineTo(vx[j], vy[j]);
+      any = true;
+    }
+    if (any) cctx.stroke();
+  }
+  cctx.restore();
+}
+
+function envelope(ch) {
+  // The vertices (vx, vy, CSS pixels) of drawCurve's line, the index of each column's first
+  // vertex (starts) and the column's class. A point off the view's either side is kept as it
+  // is (the lane's clip cuts it), the nearest one only.
+  const s = S.samples, t = s.t_s, values = s.channels[ch], kinds = s.classes, n = t.length;
+  const dpr = window.devicePixelRatio || 1, scale = pxPerS() * dpr, t0 = S.view.t0;
+  const columns = Math.ceil((size().w - GUTTER) * dpr);
+  const [lo, hi] = S.ranges[ch] || [-1, 1];
+  const top = laneTop(ch) + 6, bottom = laneTop(ch) + laneHeight() - 6, k = (bottom - top) / (hi - lo);
+  const vx = [], vy = [], starts = [], classes = [];
+  const vertex = (x, y) => {
+    if (vx.length > starts[starts.length - 1] && vx[vx.length - 1] === x && vy[vy.length - 1] === y) return;
+    vx.push(x); vy.push(y);
+  };
+  const single = (i) => { starts.push(vx.length); classes.push(kinds[i]); vx.push(GUTTER + (t[i] - t0) * scale / dpr); vy.push(bottom - (values[i] - lo) * k); };
+  let i = 0;
+  while (i + 1 < n && (t[i + 1] - t0) * scale < 0) i++; // the last point left of the view
+  if ((t[i] - t0) * scale < 0) single(i++);
+  while (i < n) {
+    const column = Math.floor((t[i] - t0) * scale);
+    if (column >= columns) { single(i); break; } // the first point right of the view
+    const x = GUTTER + (column + 0.5) / dpr;
+    let first = bottom - (values[i] - lo) * k, last = first, low = first, high = first, lowAt = i, highAt = i, worst = kinds[i];
+    for (i++; i < n && Math.floor((t[i] - t0) * scale) === column; i++) {
+      const y = bottom - (values[i] - lo) * k;
+      if (y < low) { low = y; lowAt = i; }
+      if (y > high) { high = y; highAt = i; }
+      if (kinds[i] > worst) worst = kinds[i];
+      last = y;
+    }
+    starts.push(vx.length); classes.push(worst);
+    vertex(x, first);
+    if (lowAt < highAt) { vertex(x, low); vertex(x, high); } else { vertex(x, high); vertex(x, low); }
+    vertex(x, last);
+  }
+  return { vx, vy, starts, classes };
 }
 
 function drawKeys(ch) {
@@ -753,11 +852,13 @@ function onMove(event) {
 function onUp() {
   const d = S.drag;
   S.drag = null;
+  let drawn = false;
   if (d && (d.kind === "key" || d.kind === "handle")) {
     if (d.kind === "key" && !d.moved) S.undo.pop(); // a click, not an edit
-    else { fitRanges(); commit(true); }
+    else { fitRanges(); commit(true); drawn = true; } // commit draws
   }
-  updateControls(); draw();
+  updateControls();
+  if (!drawn) draw();
   followLibrary();
 }
 
@@ -896,7 +997,7 @@ function wire() {
   $("apply-scale").addEventListener("click", () => scaleSelection(Number($("scale").value)));
   $("undo").addEventListener("click", () => undo(false));
   $("redo").addEventListener("click", () => undo(true));
-  $("with-review").addEventListener("change", fetchSamples);
+  $("with-review").addEventListener("change", () => fetchSamples());
   $("play").addEventListener("click", () => { togglePlay(); canvas.focus(); }); // Space: not the button again
 }
 
@@ -913,6 +1014,7 @@ window.__curves = {
     settled: !S.saving && !S.pending && !S.drag && S.samples !== null && S.samples.sha256 === S.sha,
     saving: S.saving, pending: S.pending, dragging: S.drag !== null, error: S.error, status: S.status,
     counts: S.samples && S.samples.counts, playhead: S.playhead,
+    points: S.samples && S.samples.t_s.length, vertices: S.drawnVertices,
     selection: [...S.selection].sort((a, b) => a - b), active: S.active,
     keyframes: S.doc && clone(S.doc.keyframes), undo: S.undo.length, redo: S.redo.length,
     playing: S.play.on, audio: S.play.audio, soundTime: $("sound").currentTime,
@@ -930,6 +1032,7 @@ window.__curves = {
   unitsPerPixel, pixelsPerSecond: pxPerS,
   setPlayhead: seek,
   select: (ks) => { S.selection = new Set(ks); S.active = firstSelected(); updateControls(); draw(); },
+  redraw: () => { curvesKey = null; draw(); }, // everything, the curves too (benchmarks/bench_curves.py)
 };
 
 wire();
