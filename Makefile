@@ -92,8 +92,11 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_workspace.py
 	$(BIN)/python benchmarks/bench_review.py
 	$(BIN)/python benchmarks/bench_editor.py
+	$(BIN)/python benchmarks/bench_curves.py
 	$(BIN)/python benchmarks/bench_api.py
 	$(BIN)/python benchmarks/bench_link.py
+	$(BIN)/python benchmarks/bench_pull_inside.py
+	$(BIN)/python benchmarks/bench_tempo.py
 
 ## figures: redraw the figures of docs/.
 figures: $(STAMP)
