@@ -78,7 +78,7 @@ ReviewSummary = model_of(engine.review_summary.ReviewSummary)
 
 
 class RetimeResult(BaseModel):
-    motion: dict[str, Any] = Field(description="The retimed ixi-motion/1 document.")
+    motion: dict[str, Any] = Field(description="The retimed ixi-motion/2 document.")
     sha256: str
     added_s: float
     duration_s: float
@@ -114,7 +114,7 @@ def list_motions(studio: StudioDep) -> list[MotionEntry]:
 
 @router.get("/{name}", responses={404: {"description": "No such motion."}})
 def get_motion(name: MotionName, studio: StudioDep, response: Response) -> dict[str, Any]:
-    """The ixi-motion/1 document; its hash in the ETag header."""
+    """The ixi-motion/2 document; its hash in the ETag header."""
     stored = studio.store.get(name)
     response.headers["ETag"] = f'"{stored.sha256}"'
     return stored.motion.to_dict()
@@ -159,8 +159,8 @@ def put_motion(
     if_match: IfMatch = None,
     base_sha256: BaseSha = None,
 ) -> Saved:
-    """Save the ixi-motion/1 document as ``name`` (its ``name`` field is replaced by the
-    path's)."""
+    """Save the ixi-motion/2 document (or an ixi-motion/1 one, migrated) as ``name`` (its
+    ``name`` field is replaced by the path's)."""
     base = _base(if_match, base_sha256)
     existed = studio.store.current_sha256(name) is not None
     saved = studio.save(name, motion, base_sha256=base, origin="api")
