@@ -73,6 +73,7 @@ function detailOf(answer) {
 function say(text, kind = "") {
   S.status = text;
   $("status").textContent = text;
+  $("status").title = text;
   $("status").dataset.kind = kind;
 }
 

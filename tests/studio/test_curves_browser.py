@@ -149,3 +149,19 @@ def test_a_bezier_handle_drags_and_is_saved_in_the_files_units(browser: Browser,
         assert handle["dvalue"] - auto["dvalue"] == pytest.approx(raised, rel=0.1, abs=0.05)
     finally:
         page.close()
+
+
+def test_a_long_status_does_not_move_the_curves(browser: Browser, url: str) -> None:
+    # A status that wrapped the toolbar onto a second line moved the canvas under a dragging
+    # pointer, and the key jumped by the toolbar's change of height.
+    page = open_curves(browser, url, "nod-yes")
+    try:
+        top = "() => document.getElementById('curves').getBoundingClientRect().top"
+        before = page.evaluate(top)
+        page.evaluate(
+            "() => { document.getElementById('status').textContent ="
+            " 'Changed in the library by another writer: reloaded. '.repeat(8); }"
+        )
+        assert page.evaluate(top) == before
+    finally:
+        page.close()
