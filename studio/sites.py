@@ -9,7 +9,10 @@ editor's websocket. Browsers send ``Origin`` on every cross-site POST, fetch and
 a cross-site ``<img>`` or ``<script>`` load they send none, but ``Sec-Fetch-Site`` says where
 it came from, so such loads are refused too (a page could otherwise hold the telemetry streams).
 A request with neither header comes from a script or curl, not from a page, and is served; so
-is a top-level navigation (a link to the landing page). See docs/service.md, "Threat model".
+is a top-level navigation (a link to the landing page), and a same-site ``<audio>`` or
+``<video>`` load of a motion's soundtrack: the editor's player, on another port of the same
+machine (the browser sends no Origin for it, and a media load's answer is opaque to the page
+that made it). See docs/service.md, "Threat model".
 """
 
 from __future__ import annotations
@@ -24,6 +27,10 @@ LOOPBACK_NAMES = frozenset({"localhost", "127.0.0.1", "::1"})
 FOREIGN_FETCH_SITES = frozenset({"cross-site", "same-site"})
 """``Sec-Fetch-Site`` values of a request another page made (same-site: another port of
 localhost, which is another origin all the same)."""
+MEDIA_DESTINATIONS = frozenset({"audio", "video"})
+"""``Sec-Fetch-Dest`` values of a media element's load."""
+SOUNDTRACK_SUFFIX = "/soundtrack"
+"""The path's end of the one route a same-site media element may load: a motion's sound."""
 
 
 def is_wildcard(host: str) -> bool:
@@ -100,9 +107,12 @@ class SitePolicy:
         origin: str | None,
         fetch_site: str | None = None,
         fetch_mode: str | None = None,
+        fetch_dest: str | None = None,
+        path: str = "",
     ) -> str | None:
-        """Why a request must be refused with 403, or None to serve it. ``fetch_site`` and
-        ``fetch_mode`` are its ``Sec-Fetch-Site`` and ``Sec-Fetch-Mode`` headers."""
+        """Why a request must be refused with 403, or None to serve it. ``fetch_site``,
+        ``fetch_mode`` and ``fetch_dest`` are its ``Sec-Fetch-Site``, ``-Mode`` and ``-Dest``
+        headers; ``path`` its path."""
         if not self.host_allowed(host_header):
             return (
                 f"Host {host_header!r} is not this studio's: it answers to "
@@ -115,6 +125,12 @@ class SitePolicy:
                 "--cors-origin ones may"
             )
         if origin is None and fetch_site in FOREIGN_FETCH_SITES and fetch_mode != "navigate":
+            if (
+                fetch_site == "same-site"
+                and fetch_dest in MEDIA_DESTINATIONS
+                and path.endswith(SOUNDTRACK_SUFFIX)
+            ):
+                return None
             return (
                 f"a {fetch_site} page may not load from this studio (Sec-Fetch-Site: "
                 f"{fetch_site}): only its own pages and the --cors-origin ones may"

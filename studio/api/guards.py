@@ -63,6 +63,8 @@ class SiteGuard:
             _header(scope, b"origin"),
             _header(scope, b"sec-fetch-site"),
             _header(scope, b"sec-fetch-mode"),
+            _header(scope, b"sec-fetch-dest"),
+            str(scope.get("path", "")),
         )
         if why is None:
             await self.app(scope, receive, send)

@@ -64,6 +64,22 @@ def test_cross_site_loads_without_origin_are_refused_but_navigations_are_not() -
     assert LOOPBACK.refusal("127.0.0.1:8000", None, "none", "navigate") is None
 
 
+def test_only_the_soundtrack_plays_in_a_same_site_media_element() -> None:
+    # The editor's <audio> player is on another port of this machine: same-site, no Origin.
+    sound = "/api/motions/dance/soundtrack"
+    assert LOOPBACK.refusal("127.0.0.1:8000", None, "same-site", "no-cors", "audio", sound) is None
+    assert LOOPBACK.refusal("127.0.0.1:8000", None, "same-site", "no-cors", "video", sound) is None
+    # Not another route (a telemetry stream held open by an <audio>), not another kind of
+    # load, not another site.
+    for fetch_site, dest, path in [
+        ("same-site", "audio", "/api/robot/telemetry"),
+        ("same-site", "image", sound),
+        ("same-site", "script", sound),
+        ("cross-site", "audio", sound),
+    ]:
+        assert LOOPBACK.refusal("127.0.0.1:8000", None, fetch_site, "no-cors", dest, path)
+
+
 def test_a_studio_bound_to_every_interface_serves_any_host_but_checks_origins() -> None:
     policy = SitePolicy.for_bind("0.0.0.0")
     assert policy.refusal("192.168.1.20:8000", None) is None

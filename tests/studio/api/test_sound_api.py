@@ -100,3 +100,18 @@ def test_a_minute_of_cd_audio_uploads(served: Served) -> None:
     answer = http.post(f"{served.url}/api/motions/nod-yes/soundtrack", content=data, headers=WAV)
     assert answer.status_code == 200, answer.text
     assert answer.json()["soundtrack"]["tempo_bpm"] == pytest.approx(100.0, abs=0.2)
+
+
+def test_the_editors_player_on_another_port_plays_the_sound(served: Served) -> None:
+    # Chromium loads an <audio> of another port of this machine as same-site, without Origin.
+    url = f"{served.url}/api/motions/nod-yes/soundtrack"
+    data = _track()
+    assert http.post(url, content=data, headers=WAV).status_code == 200
+    media = {"sec-fetch-site": "same-site", "sec-fetch-mode": "no-cors", "range": "bytes=0-"}
+    played = http.get(url, headers=media | {"sec-fetch-dest": "audio"})
+    assert played.status_code == 206 and played.content == data
+    # The same load of anything else, or as anything else, is still refused.
+    assert (
+        http.get(f"{url}/analysis", headers=media | {"sec-fetch-dest": "audio"}).status_code == 403
+    )
+    assert http.get(url, headers=media | {"sec-fetch-dest": "image"}).status_code == 403
