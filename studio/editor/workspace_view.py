@@ -53,7 +53,7 @@ class WorkspaceView:
             point_shape="circle",
             visible=False,
         )
-        with gui.add_folder("View", expand_by_default=False):
+        with gui.add_folder("Workspace", expand_by_default=False):
             self.show_positions = gui.add_checkbox(
                 "Reachable positions",
                 False,
