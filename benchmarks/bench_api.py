@@ -18,7 +18,6 @@ import argparse
 import asyncio
 import os
 import shutil
-import socket
 import statistics
 import subprocess
 import sys
@@ -31,6 +30,8 @@ import hostile
 import httpx
 from common import machine, write_json
 
+from tests.support.servers import free_port
+
 ROOT = Path(__file__).resolve().parents[1]
 SERVER = """
 import sys
@@ -42,13 +43,6 @@ studio = Studio(sys.argv[1])
 app = create_app(studio, robot=RobotControl(studio, "twin"))
 uvicorn.run(app, host="127.0.0.1", port=int(sys.argv[2]), log_level="warning")
 """
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port: int = s.getsockname()[1]
-        return port
 
 
 async def client(

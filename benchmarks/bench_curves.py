@@ -27,20 +27,15 @@ from __future__ import annotations
 
 import argparse
 import os
-import socket
 import statistics
 import tempfile
-import threading
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import uvicorn
 from bench_review import DURATION_S, motion_30s
-from common import machine, write_json
+from common import figures, machine, write_json
 from playwright.sync_api import Browser, Page, ViewportSize, sync_playwright
 from starlette.responses import FileResponse
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
@@ -49,6 +44,7 @@ from studio.api import create_app, curves_page
 from studio.service import Studio
 from studio.store import MotionStore
 from tests.support.chromium import CHROMIUM, CHROMIUM_ARGS
+from tests.support.servers import serve
 
 NAME = "bench-30s"
 KEY, CHANNEL = 15, "z_mm"
@@ -146,47 +142,6 @@ class Timed:
         await self.app(scope, receive, sending)
         seconds = time.perf_counter() - start
         self.log.append(Served(scope["method"], scope["path"], start, seconds, size))
-
-
-def free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        port: int = probe.getsockname()[1]
-        return port
-
-
-@contextmanager
-def serving(app: ASGIApp) -> Iterator[str]:
-    """``app`` under uvicorn in a thread of this process; yields its base URL."""
-    port = free_port()
-    config = uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning")
-    server = uvicorn.Server(config)
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
-    deadline = time.monotonic() + 30
-    while not server.started:
-        if time.monotonic() > deadline or not thread.is_alive():
-            raise RuntimeError("uvicorn did not start")
-        time.sleep(0.02)
-    try:
-        yield f"http://127.0.0.1:{port}"
-    finally:
-        server.should_exit = True
-        thread.join(30)
-
-
-def figures(values_ms: list[float]) -> dict[str, Any]:
-    ms = sorted(v for v in values_ms if v == v)  # no NaN
-    if not ms:
-        return {"median_ms": float("nan"), "p90_ms": float("nan"), "max_ms": float("nan"),
-                "count": 0}  # fmt: skip
-    return {
-        "median_ms": statistics.median(ms),
-        "p90_ms": ms[int(0.9 * (len(ms) - 1))],
-        "min_ms": ms[0],
-        "max_ms": ms[-1],
-        "count": len(ms),
-    }
 
 
 def is_samples(served: Served) -> bool:
@@ -296,7 +251,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         MotionStore(Path(folder)).put(NAME, motion_30s(args.seed))
         timed = Timed(create_app(Studio(Path(folder))), args.script)
-        with serving(timed) as url, sync_playwright() as p:
+        with serve(timed, lifespan="auto") as url, sync_playwright() as p:
             browser = p.chromium.launch(executable_path=str(CHROMIUM), args=list(CHROMIUM_ARGS))
             page = open_page(browser, url)  # a warm-up: numba's kernels, chromium's caches
             page.close()

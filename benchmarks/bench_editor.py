@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 from bench_review import DURATION_S, motion_30s
-from common import machine, write_json
+from common import figures, machine, write_json
 
 from engine.motion import Motion
 from studio.editor import Editor, path
@@ -56,15 +56,8 @@ def dragged_level(motion: Motion) -> Motion:
     return dataclasses.replace(motion, poses=poses)
 
 
-def figures(values_s: list[float]) -> dict[str, Any]:
-    ms = sorted(1e3 * v for v in values_s)
-    return {
-        "median_ms": statistics.median(ms),
-        "p90_ms": ms[int(0.9 * (len(ms) - 1))],
-        "min_ms": ms[0],
-        "max_ms": ms[-1],
-        "count": len(ms),
-    }
+def ms(values_s: list[float]) -> list[float]:
+    return [1e3 * v for v in values_s]
 
 
 def path_after(seen_s: float) -> Callable[[State], bool]:
@@ -250,16 +243,16 @@ def main() -> None:
         "machine": machine() | {"load_average_1_5_15_min": [load_before, load_after]},
         "args": vars(args),
         "samples": int(DURATION_S * 500) + 1,
-        "server": figures(server)
+        "server": figures(ms(server))
         | {"target_ms": TARGET_MS, "pass": statistics.median(server) * 1e3 <= TARGET_MS},
-        "wire": figures(wire),
+        "wire": figures(ms(wire)),
         "bytes_per_update": {
             "drawn": per_update,
             "every_sample": per_update_every,
             "max_segments": drawn,
         },
-        "browser_open": figures(opened) if opened else None,
-        "browser": figures(browser) if browser else None,
+        "browser_open": figures(ms(opened)) if opened else None,
+        "browser": figures(ms(browser)) if browser else None,
     }
     print("IXI Motion Studio editor benchmark: a 30 s motion, every update reviewed in full")
     print(

@@ -36,6 +36,21 @@ def timed(
             "max": max(rates), "all": rates}  # fmt: skip
 
 
+def figures(values_ms: list[float]) -> dict[str, Any]:
+    """Median, p90, min, max and count of latencies in ms (NaN left out; NaN figures if none)."""
+    ms = sorted(v for v in values_ms if v == v)
+    if not ms:
+        nan = float("nan")
+        return {"median_ms": nan, "p90_ms": nan, "min_ms": nan, "max_ms": nan, "count": 0}
+    return {
+        "median_ms": statistics.median(ms),
+        "p90_ms": ms[int(0.9 * (len(ms) - 1))],
+        "min_ms": ms[0],
+        "max_ms": ms[-1],
+        "count": len(ms),
+    }
+
+
 def machine() -> dict[str, Any]:
     """The processor, cores, numpy and Python versions, and the thread variables in force."""
     return {"processor": platform.processor() or platform.machine(),

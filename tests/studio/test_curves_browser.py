@@ -16,9 +16,10 @@ from playwright.sync_api import Browser, Page, sync_playwright
 from studio.api import create_app
 from studio.service import Studio
 from tests.studio import http
-from tests.studio.api.conftest import library_copy, serve
+from tests.studio.api.conftest import library_copy
 from tests.studio.patience import HANG_S
 from tests.support.chromium import BROWSER_TESTS, CHROMIUM, CHROMIUM_ARGS
+from tests.support.servers import serve
 
 TIMEOUT_MS = round(1000 * HANG_S)
 """Every wait's bound: a hang, not a pace (chromium renders in software)."""

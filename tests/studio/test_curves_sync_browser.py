@@ -23,8 +23,7 @@ from studio.editor.path import PALETTE
 from studio.editor.tab import Tab
 from studio.service import Studio
 from tests.studio import http
-from tests.studio.api.conftest import serve, studio_on_copy
-from tests.studio.editor.conftest import free_port
+from tests.studio.api.conftest import studio_on_copy
 from tests.studio.editor.test_browser import RED_NEAR_JS, open_page, tab_of
 from tests.studio.editor.test_import_browser import (
     PATH_IS_JS,
@@ -36,6 +35,7 @@ from tests.studio.patience import until
 from tests.studio.test_curves_browser import COUNT_JS, drag_value, open_curves
 from tests.studio.test_curves_browser import browser as browser  # the module's fixture
 from tests.support.chromium import BROWSER_TESTS
+from tests.support.servers import free_port, serve
 
 pytestmark = BROWSER_TESTS
 

@@ -27,10 +27,11 @@ from studio.editor import Editor
 from studio.service import Studio
 from studio.wiring import build_studio
 from tests.studio import http
-from tests.studio.api.conftest import free_port, library_copy, serve
+from tests.studio.api.conftest import library_copy
 from tests.studio.editor.test_browser import open_page
 from tests.studio.patience import HANG_S, until
 from tests.support.chromium import BROWSER_TESTS, CHROMIUM, CHROMIUM_ARGS
+from tests.support.servers import free_port, serve
 from tests.support.sound import click_track
 
 TIMEOUT_MS = round(1000 * HANG_S)

@@ -2,19 +2,14 @@
 
 from __future__ import annotations
 
-import contextlib
 import os
 import shutil
-import socket
-import threading
-import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import pytest
-import uvicorn
 from fastapi import FastAPI
 
 from engine.workspace_table import WorkspaceTable
@@ -22,17 +17,10 @@ from studio import workspace_cache
 from studio.api import create_app
 from studio.service import Studio
 from studio.wiring import TableStart, build_studio
-from tests.studio.patience import HANG_S
+from tests.support.servers import serve
 
 LIBRARY = Path(__file__).parents[3] / "trajectories"
 COPIED = ("nod-yes", "shake-no", "breathing-idle")
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port: int = s.getsockname()[1]
-        return port
 
 
 @dataclass
@@ -40,26 +28,6 @@ class Served:
     url: str
     studio: Studio
     app: FastAPI
-
-
-@contextlib.contextmanager
-def serve(app: FastAPI) -> Iterator[str]:
-    """Run ``app`` under uvicorn in a thread on a free port; yields its base URL."""
-    port = free_port()
-    config = uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", lifespan="on")
-    server = uvicorn.Server(config)
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
-    deadline = time.monotonic() + HANG_S
-    while not server.started:
-        if time.monotonic() > deadline or not thread.is_alive():
-            raise RuntimeError("uvicorn did not start")
-        time.sleep(0.02)
-    try:
-        yield f"http://127.0.0.1:{port}"
-    finally:
-        server.should_exit = True
-        thread.join(HANG_S)
 
 
 def library_copy(folder: Path) -> Path:

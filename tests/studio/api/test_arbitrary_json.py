@@ -14,8 +14,9 @@ from hypothesis import strategies as st
 
 from studio.api import create_app
 from studio.service import Studio
-from tests.studio.api.conftest import library_copy, serve
+from tests.studio.api.conftest import library_copy
 from tests.studio.patience import HANG_S, patient_robot
+from tests.support.servers import serve
 
 ROUTES = (
     ("PUT", "/api/motions/nod-yes"),

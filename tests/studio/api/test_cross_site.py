@@ -15,7 +15,8 @@ from studio.api.guards import SiteGuard
 from studio.service import Studio
 from studio.sites import SitePolicy
 from tests.studio import http
-from tests.studio.api.conftest import Served, library_copy, serve
+from tests.studio.api.conftest import Served, library_copy
+from tests.support.servers import serve
 
 EVIL = "http://evil.example"
 

@@ -14,7 +14,8 @@ from studio.api import create_app
 from studio.api.curves_page import CHANNELS, classes_of, thinned
 from studio.service import Studio
 from tests.studio import http
-from tests.studio.api.conftest import LIBRARY, Served, serve
+from tests.studio.api.conftest import LIBRARY, Served
+from tests.support.servers import serve
 
 EVIL = "http://evil.example"
 MOTIONS = ("nod-yes", "xy-circle")

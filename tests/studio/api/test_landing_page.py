@@ -10,9 +10,10 @@ import pytest
 from studio.api import create_app
 from studio.motion_file import save_motion
 from studio.service import Studio
-from tests.studio.api.conftest import library_copy, serve
+from tests.studio.api.conftest import library_copy
 from tests.studio.patience import HANG_S, nodding, patient_robot
 from tests.support.chromium import CHROMIUM, CHROMIUM_ARGS
+from tests.support.servers import serve
 
 TIMEOUT_MS = round(1000 * HANG_S)
 """Every wait's bound: a hang, not a pace (chromium renders in software)."""

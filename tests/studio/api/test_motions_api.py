@@ -11,7 +11,8 @@ import pytest
 
 from studio.motion_file import load_motion
 from tests.studio import http
-from tests.studio.api.conftest import LIBRARY, Served, make_app, serve
+from tests.studio.api.conftest import LIBRARY, Served, make_app
+from tests.support.servers import serve
 
 
 def _doc(name: str = "nod-yes") -> dict[str, Any]:

@@ -14,8 +14,9 @@ import pytest
 from studio.api import create_app
 from studio.motion_file import save_motion
 from studio.service import Studio
-from tests.studio.api.conftest import LIBRARY, Served, library_copy, serve
+from tests.studio.api.conftest import LIBRARY, Served, library_copy
 from tests.studio.patience import HANG_S, nodding, patient_robot
+from tests.support.servers import serve
 
 LONG = "nodding"
 """A 30 s motion for the tests that stop one while it plays: a late check cannot outrun it."""

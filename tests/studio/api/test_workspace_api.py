@@ -10,7 +10,8 @@ import pytest
 from engine.workspace import check
 from studio import workspace_cache
 from tests.studio import http
-from tests.studio.api.conftest import Served, make_app, serve
+from tests.studio.api.conftest import Served, make_app
+from tests.support.servers import serve
 
 
 def test_the_summary_is_the_workspace_report(served_with_table: Served) -> None:

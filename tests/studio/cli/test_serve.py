@@ -22,10 +22,11 @@ import httpx
 import pytest
 
 from tests.studio import http
-from tests.studio.api.conftest import LIBRARY, free_port
+from tests.studio.api.conftest import LIBRARY
 from tests.studio.patience import HANG_S
 from tests.studio.robot.conftest import available_firmware
 from tests.support.cli import run_cli
+from tests.support.servers import free_port
 
 EXE = Path(sys.executable).parent / "ixi-studio"
 

@@ -4,7 +4,6 @@ editor and a headless client of it; and the ``browser`` marker."""
 from __future__ import annotations
 
 import shutil
-import socket
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -15,6 +14,7 @@ from studio.service import Studio
 from studio.wiring import build_studio
 from tests.studio.patience import HANG_S
 from tests.support.headless import HeadlessClient, State
+from tests.support.servers import free_port
 
 LIBRARY = Path(__file__).resolve().parents[3] / "trajectories"
 MOTIONS = ("nod-yes", "shake-no", "xy-circle")
@@ -32,13 +32,6 @@ def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line(
         "filterwarnings", "ignore:Queued a .* on a closed connection:UserWarning"
     )
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port: int = s.getsockname()[1]
-        return port
 
 
 @pytest.fixture

@@ -22,9 +22,9 @@ from studio.editor.path import PALETTE
 from studio.editor.session import Session
 from studio.editor.tab import GIZMO_SCALE_MM, Tab
 from studio.service import Studio
-from tests.studio.editor.conftest import free_port
 from tests.studio.patience import HANG_S, nodding, patient_robot, until
 from tests.support.chromium import BROWSER_TESTS, CHROMIUM, CHROMIUM_ARGS
+from tests.support.servers import free_port
 
 TIMEOUT_MS = round(1000 * HANG_S)
 """Every wait's bound: a hang, not a pace (software WebGL on a loaded two-core machine)."""

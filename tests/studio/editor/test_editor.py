@@ -13,9 +13,10 @@ import pytest
 from studio.editor import Editor, RobotState, Telemetry
 from studio.editor.path import PALETTE
 from studio.service import Studio
-from tests.studio.editor.conftest import connected, free_port
+from tests.studio.editor.conftest import connected
 from tests.studio.patience import nodding, patient_robot, until
 from tests.support.headless import HeadlessClient, State
+from tests.support.servers import free_port
 
 RED = PALETTE[2]
 ROBOT_PARTS = (

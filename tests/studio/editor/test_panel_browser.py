@@ -16,11 +16,11 @@ from studio.editor import Editor
 from studio.editor.tab import Tab
 from studio.robot.control import RobotControl
 from studio.service import Studio
-from tests.studio.editor.conftest import free_port
 from tests.studio.editor.test_browser import TIMEOUT_MS, open_page, tab_of
 from tests.studio.editor.test_browser import browser as browser  # the module's fixture
 from tests.studio.patience import patient_robot, until
 from tests.support.chromium import BROWSER_TESTS
+from tests.support.servers import free_port
 
 pytestmark = BROWSER_TESTS
 

@@ -12,9 +12,9 @@ from playwright.sync_api import Browser, Page, sync_playwright
 from engine.motion import Motion
 from studio.editor import Editor
 from studio.service import Studio
-from tests.studio.editor.conftest import free_port
 from tests.studio.patience import HANG_S
 from tests.support.chromium import BROWSER_TESTS, CHROMIUM, CHROMIUM_ARGS
+from tests.support.servers import free_port
 
 TIMEOUT_MS = round(1000 * HANG_S)
 """Every wait's bound: a hang, not a pace (software WebGL on a loaded two-core machine)."""

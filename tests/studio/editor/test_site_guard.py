@@ -20,7 +20,8 @@ from studio.editor import Editor, site_guard
 from studio.editor.site_guard import SiteGuardError, guarded_viser_server, policy_of
 from studio.service import Studio
 from studio.sites import SitePolicy
-from tests.studio.editor.conftest import LIBRARY, MOTIONS, free_port
+from tests.studio.editor.conftest import LIBRARY, MOTIONS
+from tests.support.servers import free_port
 
 WAIT_S = 30.0
 """Bounds a hang only: every answer here comes at once."""

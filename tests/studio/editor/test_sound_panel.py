@@ -25,7 +25,8 @@ from studio.editor.sound_panel import (
 )
 from studio.service import Studio
 from studio.soundtrack import analyse
-from tests.studio.api.conftest import free_port, library_copy
+from tests.studio.api.conftest import library_copy
+from tests.support.servers import free_port
 from tests.support.sound import click_track, pcm_wav
 
 

@@ -17,11 +17,11 @@ from studio.editor import Editor
 from studio.editor.magnified import CENTRE_MM
 from studio.editor.path import PALETTE
 from studio.service import Studio
-from tests.studio.editor.conftest import free_port
 from tests.studio.editor.test_browser import TIMEOUT_MS, open_page, tab_of
 from tests.studio.editor.test_browser import browser as browser  # the module's fixture
 from tests.studio.patience import until
 from tests.support.chromium import BROWSER_TESTS
+from tests.support.servers import free_port
 
 pytestmark = BROWSER_TESTS
 

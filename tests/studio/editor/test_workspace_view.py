@@ -13,7 +13,7 @@ from engine.geometry import Geometry
 from engine.workspace_table import Grid, WorkspaceTable
 from studio.editor.handles import set_value
 from studio.editor.workspace_view import NORMAL_LENGTH_MM, WorkspaceView
-from tests.studio.editor.conftest import free_port
+from tests.support.servers import free_port
 
 
 @pytest.fixture(scope="module")

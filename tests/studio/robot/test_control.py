@@ -36,7 +36,7 @@ from studio.robot.status import status_of
 from studio.robot.telemetry import TelemetrySample
 from studio.robot.twin import Twin, TwinConfig
 from studio.service import Studio
-from tests.studio.api.conftest import LIBRARY, serve
+from tests.studio.api.conftest import LIBRARY
 from tests.studio.patience import (
     HANG_S,
     PATIENT_LINK_TIMEOUT_S,
@@ -44,6 +44,7 @@ from tests.studio.patience import (
     nodding,
     until,
 )
+from tests.support.servers import serve
 
 SHORT = "surprised"
 """A 2.5 s library motion: the plays that must complete."""
