@@ -2,10 +2,12 @@
 
 Run from the repository root: ``python benchmarks/bench_review.py [--json PATH]``. One core: the
 BLAS/OpenMP pools are set to one thread before numpy is imported, and numba's kernels are
-serial. The motion is a 30 s cubic spline through 31 seeded random keyframes of a gentle head
-motion (15,001 samples at 500 Hz); a figure is the median of ``--repeats`` time.perf_counter
-timings after one warm-up call (which loads or compiles the numba kernels; its time is printed
-too, as the first-call cost a fresh process pays).
+serial; the last row is the review as the studio runs it, its row-wise stages cut into one part
+a core (`engine.parts`, `studio.row_pool`). The motion is a 30 s cubic spline through 31
+seeded random keyframes of a gentle head motion (15,001 samples at 500 Hz); a figure is the
+median of ``--repeats`` time.perf_counter timings after one warm-up call (which loads or
+compiles the numba kernels; its time is printed too, as the first-call cost a fresh process
+pays).
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from engine.kinematics import forward, inverse
 from engine.motion import Interpolation, Motion
 from engine.review import feasibility, review
 from engine.workspace import check
+from studio import row_pool
 
 REVIEW_TARGET_MS = 100.0
 """The issue's budget for the whole review of a 30 s motion: ≥ 300× faster than it plays."""
@@ -88,6 +91,8 @@ def main() -> None:
     }
     figures = {name: median_ms(fn, args.repeats) for name, fn in stages.items()}
     whole = median_ms(lambda: review(motion, g), args.repeats)
+    parts = row_pool.parts()
+    in_parts = median_ms(lambda: review(motion, g, parts=parts), args.repeats) if parts else None
     fast = median_ms(lambda: feasibility(motion, g), args.repeats)
     load_after = os.getloadavg()
 
@@ -101,6 +106,7 @@ def main() -> None:
                            "realtime_factor": 1e3 * DURATION_S / whole["median_ms"]},
         "fast_path": fast | {"target_ms": FAST_PATH_TARGET_MS,
                              "pass": fast["median_ms"] <= FAST_PATH_TARGET_MS},
+        "review_in_parts": in_parts and in_parts | {"cores": row_pool.cores()},
     }  # fmt: skip
     print("IXI-Play review benchmark (one core)")
     print(f"  motion: {DURATION_S:.0f} s cubic, {t.size:,} samples; seed {args.seed}; "
@@ -117,6 +123,11 @@ def main() -> None:
               f"{f['first_call_ms']:>15.1f}  ≤ {f['target_ms']:.0f} ms  {verdict}")  # fmt: skip
     print(f"  the review runs {report['review']['realtime_factor']:.0f}× faster than the robot "
           f"plays the motion (target ≥ 300×)")  # fmt: skip
+    if in_parts is not None:
+        f, ratio = in_parts, whole["median_ms"] / in_parts["median_ms"]
+        name = f"full review, row-wise on {row_pool.cores()} cores"
+        print(f"{name:<40}{f['median_ms']:>11.2f}{f['min_ms']:>8.2f}-{f['max_ms']:<8.2f}"
+              f"{f['first_call_ms']:>15.1f}  the studio's: {ratio:.2f}× as fast")  # fmt: skip
     write_json(report, args.json)
 
 

@@ -29,6 +29,7 @@ from engine.duty_noise import (
 from engine.geometry import Geometry
 from engine.kinematics import forward
 from engine.motion import CONTROL_RATE_HZ, Motion
+from engine.parts import Parts, in_parts
 from engine.review_runs import InfeasibleRun, in_words, infeasible_runs, lost_reason
 from engine.review_summary import ReviewSummary
 from engine.rotations import rotation_entries
@@ -203,13 +204,32 @@ class Review:
 
 
 def feasibility(
-    motion: Motion, geometry: Geometry | None = None, rate_hz: float = CONTROL_RATE_HZ
+    motion: Motion,
+    geometry: Geometry | None = None,
+    rate_hz: float = CONTROL_RATE_HZ,
+    parts: Parts | None = None,
 ) -> tuple[FloatArray, FloatArray, Check]:
-    """The editor's fast path while dragging: samples (M,), poses (M, 6) and the six workspace
-    tests with the wheel angles (`Check.angles`), no simulation."""
+    """Samples (M,), poses (M, 6) and the six workspace tests with the wheel angles
+    (`Check.angles`), no simulation: the review's first stage. ``parts``: cut the check into
+    parts that the caller runs at once (`engine.parts`)."""
     geometry = geometry or Geometry.default()
     t, poses = motion.sample(rate_hz)
-    return t, poses, check(geometry, poses, with_angles=True)
+    found = in_parts(parts, len(poses), lambda rows: check(geometry, poses[rows], True))
+    return t, poses, _joined(found)
+
+
+def _joined(checks: list[Check]) -> Check:
+    """One `Check` of the rows of ``checks``, in order."""
+    if len(checks) == 1:
+        return checks[0]
+    angles = [c.angles for c in checks]
+    return Check(
+        np.concatenate([c.feasible for c in checks]),
+        np.concatenate([c.failed for c in checks]),
+        np.concatenate([c.margins for c in checks]),
+        np.concatenate([c.margin for c in checks]),
+        None if any(a is None for a in angles) else np.concatenate(angles),  # type: ignore[arg-type]
+    )
 
 
 def review(
@@ -219,13 +239,17 @@ def review(
     timestamping: bool = False,
     rate_hz: float = CONTROL_RATE_HZ,
     dead_band_pct: float = 0.0,
+    parts: Parts | None = None,
 ) -> Review:
     """Review ``motion`` against ``geometry`` (the reference robot if None) with the ``plant``
     model of `engine.control` (`integrating`, the default, or `identified`), the loop fed back
     the count or (``timestamping``) the chapter-8 estimate, and the drive's ``dead_band_pct``
-    (0, the default: none; docs/control.md weighs `control.THESIS_DEAD_BAND_PCT`)."""
+    (0, the default: none; docs/control.md weighs `control.THESIS_DEAD_BAND_PCT`).
+    ``parts``: cut the row-wise stages (the workspace check, FK of the simulated wheels, the
+    side of the singularity) into parts that the caller runs at once (`engine.parts`); the
+    review is the same to the bit."""
     geometry = geometry or Geometry.default()
-    t, poses, result = feasibility(motion, geometry, rate_hz)
+    t, poses, result = feasibility(motion, geometry, rate_hz, parts)
     assert result.angles is not None
     references = _held(result.angles)
     simulation = control.simulate(
@@ -238,8 +262,8 @@ def review(
             dead_band_pct=dead_band_pct,
         ),
     )
-    simulated = _simulated_poses(geometry, simulation.angles, poses, result.feasible)
-    lost = _assembly_lost(geometry, simulated, simulation.angles, result.feasible)
+    simulated = _simulated_poses(geometry, simulation.angles, poses, result.feasible, parts)
+    lost = _assembly_lost(geometry, simulated, simulation.angles, result.feasible, parts)
     position_error = np.linalg.norm(simulated[:, :3] - poses[:, :3], axis=1)
     rotation_error = _rotation_angle_deg(poses, simulated)
     speed = np.gradient(references, t, axis=0) if t.size > 1 else np.zeros_like(references)
@@ -302,7 +326,11 @@ def _held(angles: FloatArray) -> FloatArray:
 
 
 def _simulated_poses(
-    geometry: Geometry, angles: FloatArray, commanded: FloatArray, feasible: BoolArray
+    geometry: Geometry,
+    angles: FloatArray,
+    commanded: FloatArray,
+    feasible: BoolArray,
+    parts: Parts | None = None,
 ) -> FloatArray:
     """FK of the simulated angles where the sample is feasible, warm-started at the commanded
     pose; NaN elsewhere. Angles past the wheel limits (an overshoot) have no pose: NaN too."""
@@ -310,14 +338,23 @@ def _simulated_poses(
     usable = feasible & np.all((angles >= low) & (angles <= high), axis=1)
     out = np.full_like(commanded, np.nan)
     if usable.any():
-        solved = forward(geometry, angles[usable], initial=commanded[usable])
-        poses = np.where(solved.converged[:, None], solved.poses, np.nan)
-        out[usable] = poses
+        wheels, starts = angles[usable], commanded[usable]
+
+        def solve(rows: slice) -> FloatArray:
+            solved = forward(geometry, wheels[rows], initial=starts[rows])
+            found: FloatArray = np.where(solved.converged[:, None], solved.poses, np.nan)
+            return found
+
+        out[usable] = np.concatenate(in_parts(parts, len(wheels), solve))
     return out
 
 
 def _assembly_lost(
-    geometry: Geometry, simulated: FloatArray, angles: FloatArray, feasible: BoolArray
+    geometry: Geometry,
+    simulated: FloatArray,
+    angles: FloatArray,
+    feasible: BoolArray,
+    parts: Parts | None = None,
 ) -> BoolArray:
     """(M,) feasible samples whose simulated pose is missing or past a parallel singularity.
     The simulated ``angles`` are the poses' own (forward kinematics solved them): the side of
@@ -325,7 +362,11 @@ def _assembly_lost(
     lost = feasible & np.isnan(simulated).any(axis=1)
     found = feasible & ~lost
     if found.any():
-        lost[found] = singularity_side(geometry, simulated[found], angles[found]) < 0.0
+        poses, wheels = simulated[found], angles[found]
+        sides = in_parts(
+            parts, len(poses), lambda r: singularity_side(geometry, poses[r], wheels[r])
+        )
+        lost[found] = np.concatenate(sides) < 0.0
     return lost
 
 

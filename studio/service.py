@@ -21,7 +21,7 @@ from engine.motion import Motion
 from engine.retime import Retime, retime
 from engine.review import Review, review
 from engine.workspace_table import THESIS_GRID, WorkspaceTable
-from studio import workspace_cache
+from studio import row_pool, workspace_cache
 from studio.json_text import JsonTextError, parse_json
 from studio.listeners import Listeners
 from studio.motion_file import MotionFileError, parse_motion
@@ -156,7 +156,9 @@ class Studio:
             if cached is not None:
                 self._reviews.move_to_end(key)
                 return cached[0]
-        result = review(motion, self.geometry, plant=self.plant, timestamping=stamped)
+        result = review(
+            motion, self.geometry, plant=self.plant, timestamping=stamped, parts=row_pool.parts()
+        )
         if not keep:
             return result
         with self._reviews_lock:
