@@ -28,7 +28,6 @@ from tests.studio.editor.test_browser import RED_NEAR_JS, open_page, tab_of
 from tests.studio.editor.test_import_browser import (
     PATH_IS_JS,
     drawn_path,
-    without_environment_map,
 )
 from tests.studio.editor.test_panel_browser import pick_keyframe
 from tests.studio.patience import until
@@ -67,7 +66,6 @@ def rig(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Rig]:
     studio = studio_on_copy(tmp_path_factory.mktemp("sync"))
     editor = Editor(studio, port=free_port(), motion=NAME)
     editor.start()
-    without_environment_map(editor)
     try:
         with serve(create_app(studio)) as url:
             yield Rig(url, studio, editor)

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from studio.editor import Editor
+
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_ARGS = (
     "--headless",
@@ -32,3 +34,10 @@ BROWSER_TESTS = [
     ),
 ]
 """A browser test module's ``pytestmark``: marked, and skipped where chromium is missing."""
+
+
+def without_environment_map(editor: Editor) -> None:
+    """Light a started editor's scene without viser's environment map: chromium's software
+    WebGL spends 15-20 s of a page's main thread preparing it on two cores (three editor tests
+    took 82-88 s with it, 49-50 s without), and what the browser tests read is not lit."""
+    editor.server.scene.configure_environment_map(None)

@@ -23,7 +23,12 @@ from studio.editor.session import Session
 from studio.editor.tab import GIZMO_SCALE_MM, Tab
 from studio.service import Studio
 from tests.studio.patience import HANG_S, nodding, patient_robot, until
-from tests.support.chromium import BROWSER_TESTS, CHROMIUM, CHROMIUM_ARGS
+from tests.support.chromium import (
+    BROWSER_TESTS,
+    CHROMIUM,
+    CHROMIUM_ARGS,
+    without_environment_map,
+)
 from tests.support.servers import free_port
 
 TIMEOUT_MS = round(1000 * HANG_S)
@@ -51,7 +56,9 @@ def browser() -> Iterator[Browser]:
 
 
 def open_page(browser: Browser, editor: Editor) -> Page:
-    """A tab of the editor, once its panel and its path are there."""
+    """A tab of the editor, once its panel and its path are there (its scene lit without the
+    environment map, which software WebGL takes seconds to prepare)."""
+    without_environment_map(editor)
     page = browser.new_page(viewport={"width": 1280, "height": 720})
     page.set_default_timeout(TIMEOUT_MS)
     page.goto(editor.url + "/?fixedDpr=0.5")

@@ -33,15 +33,8 @@ PATH_IS_JS = """(expected) => { const n = window.__viserSceneTree.getState()['/p
 """Whether the path the browser holds is ``expected`` (`drawn_path`), to float32's precision."""
 
 
-def without_environment_map(editor: Editor) -> None:
-    """Light the scene without viser's environment map: software WebGL spends 15-20 s of a
-    page's main thread preparing it on two cores, and what these tests read is not lit."""
-    editor.server.scene.configure_environment_map(None)
-
-
 @pytest.fixture
 def page(browser: Browser, editor: Editor) -> Iterator[Page]:
-    without_environment_map(editor)
     opened = open_page(browser, editor)
     yield opened
     opened.close()

@@ -13,7 +13,12 @@ from engine.motion import Motion
 from studio.editor import Editor
 from studio.service import Studio
 from tests.studio.patience import HANG_S
-from tests.support.chromium import BROWSER_TESTS, CHROMIUM, CHROMIUM_ARGS
+from tests.support.chromium import (
+    BROWSER_TESTS,
+    CHROMIUM,
+    CHROMIUM_ARGS,
+    without_environment_map,
+)
 from tests.support.servers import free_port
 
 TIMEOUT_MS = round(1000 * HANG_S)
@@ -40,6 +45,7 @@ def open_motion(browser: Browser, studio: Studio) -> Iterator[Callable[[str, Mot
         studio.save(name, motion, base_sha256="", origin="test")
         editor = Editor(studio, port=free_port(), motion=name)
         editor.start()
+        without_environment_map(editor)
         editors.append(editor)
         page = browser.new_page(viewport={"width": 1280, "height": 720})
         pages.append(page)
