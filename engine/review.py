@@ -21,19 +21,18 @@ import numpy as np
 import numpy.typing as npt
 
 from engine import control, review_runs
+from engine import review_stages as stages
 from engine.duty_noise import (
     NOISE_WARNING_PCT,
     duty_noise,
     noise_warning,
 )
 from engine.geometry import Geometry
-from engine.kinematics import forward
 from engine.motion import CONTROL_RATE_HZ, Motion
 from engine.parts import Parts, in_parts
 from engine.review_runs import InfeasibleRun, in_words, infeasible_runs, lost_reason
 from engine.review_summary import ReviewSummary
-from engine.rotations import rotation_entries
-from engine.workspace import TESTS, Check, check, explain, singularity_side
+from engine.workspace import TESTS, Check, check, explain
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -215,21 +214,7 @@ def feasibility(
     geometry = geometry or Geometry.default()
     t, poses = motion.sample(rate_hz)
     found = in_parts(parts, len(poses), lambda rows: check(geometry, poses[rows], True))
-    return t, poses, _joined(found)
-
-
-def _joined(checks: list[Check]) -> Check:
-    """One `Check` of the rows of ``checks``, in order."""
-    if len(checks) == 1:
-        return checks[0]
-    angles = [c.angles for c in checks]
-    return Check(
-        np.concatenate([c.feasible for c in checks]),
-        np.concatenate([c.failed for c in checks]),
-        np.concatenate([c.margins for c in checks]),
-        np.concatenate([c.margin for c in checks]),
-        None if any(a is None for a in angles) else np.concatenate(angles),  # type: ignore[arg-type]
-    )
+    return t, poses, stages.joined(found)
 
 
 def review(
@@ -251,7 +236,7 @@ def review(
     geometry = geometry or Geometry.default()
     t, poses, result = feasibility(motion, geometry, rate_hz, parts)
     assert result.angles is not None
-    references = _held(result.angles)
+    references = stages.held(result.angles)
     simulation = control.simulate(
         references,
         control.LoopOptions(
@@ -262,10 +247,10 @@ def review(
             dead_band_pct=dead_band_pct,
         ),
     )
-    simulated = _simulated_poses(geometry, simulation.angles, poses, result.feasible, parts)
-    lost = _assembly_lost(geometry, simulated, simulation.angles, result.feasible, parts)
+    simulated = stages.simulated_poses(geometry, simulation.angles, poses, result.feasible, parts)
+    lost = stages.assembly_lost(geometry, simulated, simulation.angles, result.feasible, parts)
     position_error = np.linalg.norm(simulated[:, :3] - poses[:, :3], axis=1)
-    rotation_error = _rotation_angle_deg(poses, simulated)
+    rotation_error = stages.rotation_angle_deg(poses, simulated)
     speed = np.gradient(references, t, axis=0) if t.size > 1 else np.zeros_like(references)
     acceleration = np.gradient(speed, t, axis=0) if t.size > 1 else np.zeros_like(speed)
     noise, noise_window = duty_noise(simulation.duty, rate_hz)
@@ -307,83 +292,6 @@ def review(
         worst_reason=in_words(runs),
     )
     return _with_warnings(draft)
-
-
-def _held(angles: FloatArray) -> FloatArray:
-    """NaN rows (unreachable samples) replaced by the last reachable row, the first reachable
-    row before it; zeros (home) if no sample is reachable."""
-    bad = np.isnan(angles)
-    if not bad.any():
-        return angles
-    rows = np.arange(angles.shape[0])[:, None]
-    last = np.where(bad, -1, rows)
-    np.maximum.accumulate(last, axis=0, out=last)
-    first_good = np.argmax(~bad, axis=0)
-    source = np.where(last < 0, first_good[None, :], last)
-    held = np.take_along_axis(angles, source, axis=0)
-    result: FloatArray = np.where(np.isnan(held), 0.0, held)
-    return result
-
-
-def _simulated_poses(
-    geometry: Geometry,
-    angles: FloatArray,
-    commanded: FloatArray,
-    feasible: BoolArray,
-    parts: Parts | None = None,
-) -> FloatArray:
-    """FK of the simulated angles where the sample is feasible, warm-started at the commanded
-    pose; NaN elsewhere. Angles past the wheel limits (an overshoot) have no pose: NaN too."""
-    low, high = geometry.wheel_limits
-    usable = feasible & np.all((angles >= low) & (angles <= high), axis=1)
-    out = np.full_like(commanded, np.nan)
-    if usable.any():
-        wheels, starts = angles[usable], commanded[usable]
-
-        def solve(rows: slice) -> FloatArray:
-            solved = forward(geometry, wheels[rows], initial=starts[rows])
-            found: FloatArray = np.where(solved.converged[:, None], solved.poses, np.nan)
-            return found
-
-        out[usable] = np.concatenate(in_parts(parts, len(wheels), solve))
-    return out
-
-
-def _assembly_lost(
-    geometry: Geometry,
-    simulated: FloatArray,
-    angles: FloatArray,
-    feasible: BoolArray,
-    parts: Parts | None = None,
-) -> BoolArray:
-    """(M,) feasible samples whose simulated pose is missing or past a parallel singularity.
-    The simulated ``angles`` are the poses' own (forward kinematics solved them): the side of
-    the singularity needs no IK."""
-    lost = feasible & np.isnan(simulated).any(axis=1)
-    found = feasible & ~lost
-    if found.any():
-        poses, wheels = simulated[found], angles[found]
-        sides = in_parts(
-            parts, len(poses), lambda r: singularity_side(geometry, poses[r], wheels[r])
-        )
-        lost[found] = np.concatenate(sides) < 0.0
-    return lost
-
-
-def _rotation_angle_deg(a: FloatArray, b: FloatArray) -> FloatArray:
-    """(M,) angle of the rotation taking orientation a to b, deg, from the chord
-    |R_a − R_b|_F = 2√2 sin(φ/2), which keeps its precision at small angles."""
-    ok = ~np.isnan(b).any(axis=1)
-    out = np.full(a.shape[0], np.nan)
-    if ok.any():
-        # Entry by entry: the nine (N, 1) columns cost a third of stacking two (N, 3, 3) sets.
-        squared = np.zeros((int(ok.sum()), 1))
-        for ra, rb in zip(rotation_entries(a[ok, 3:]), rotation_entries(b[ok, 3:]), strict=True):
-            difference = ra - rb
-            squared += difference * difference
-        chord = np.sqrt(squared[:, 0])
-        out[ok] = np.degrees(2.0 * np.arcsin(np.minimum(chord / (2.0 * math.sqrt(2.0)), 1.0)))
-    return out
 
 
 ArrayT = TypeVar("ArrayT", bound=np.ndarray)

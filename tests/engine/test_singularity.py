@@ -12,7 +12,8 @@ from engine import Geometry, inverse
 from engine.errors import KinematicsError
 from engine.kinematics import forward, jacobian
 from engine.motion import Motion
-from engine.review import ASSEMBLY_MODE, _assembly_lost, review
+from engine.review import ASSEMBLY_MODE, review
+from engine.review_stages import assembly_lost
 from engine.rotations import place, rotation_matrices
 from engine.workspace import (
     TRANSMISSION_LIMIT,
@@ -186,7 +187,7 @@ def test_a_simulated_head_past_the_singularity_or_nowhere_is_lost(geometry: Geom
     angles = np.full_like(simulated, np.nan)
     found = ~np.isnan(simulated).any(axis=1)
     angles[found] = inverse(geometry, simulated[found]).angles
-    lost = _assembly_lost(geometry, simulated, angles, feasible)
+    lost = assembly_lost(geometry, simulated, angles, feasible)
     assert lost.tolist() == [False, True, True, False]
 
 
