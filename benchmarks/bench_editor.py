@@ -75,7 +75,8 @@ def headless_drag(editor: Editor, steps: int) -> tuple[list[float], list[float],
         (tab,) = editor.tabs()
         tab.inbox.drain()
         client.wait(lambda s: s.nodes["/gizmo"].visible and s.frames > 0)
-        time.sleep(1.0)  # let the first review finish: it would hold the worker
+        # The first review done: it would hold the worker during the first updates.
+        client.wait(lambda _: tab.session.snapshot().review_current, 60)
         position = np.asarray(tab.gizmo.position, dtype=np.float64)
         wxyz = np.asarray(tab.gizmo.wxyz, dtype=np.float64)
         client.drag("/gizmo", "start", position, wxyz)

@@ -10,6 +10,18 @@ import click
 
 from engine import Geometry
 
+DEFAULT_LIBRARY = Path("trajectories")
+"""The motion library the commands use unless told otherwise: the repository's."""
+
+library_option = click.option(
+    "--library",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=DEFAULT_LIBRARY,
+    show_default=True,
+    help="The motion library folder.",
+)
+"""The ``--library`` option of every command that reads or writes the library."""
+
 REFERENCE_HINT = "or run the Python reference firmware instead: --firmware python"
 """What a command that cannot run the C firmware core adds to the reason (`CFirmwareError`)."""
 

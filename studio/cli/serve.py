@@ -13,15 +13,13 @@ from click.core import ParameterSource
 
 from engine.control import DEFAULT_PLANT, PLANTS
 from studio.api import create_app
-from studio.cli.common import REFERENCE_HINT, CliError, geometry_of
+from studio.cli.common import REFERENCE_HINT, CliError, geometry_of, library_option
 from studio.robot.cfirmware import CFirmwareError
 from studio.robot.control import TWIN, RobotControl
 from studio.robot.twin import FIRMWARE_KINDS, FirmwareKind
 from studio.service import Studio
 from studio.sites import SitePolicy
 from studio.wiring import Built, build_studio
-
-DEFAULT_LIBRARY = Path("trajectories")
 
 
 class _EditorPart:
@@ -87,13 +85,7 @@ def _loopback(host: str) -> bool:
 @click.option("--port", default=8000, show_default=True, help="The API's and landing page's port.")
 @click.option("--editor-port", default=8080, show_default=True, help="The 3D editor's port.")
 @click.option("--no-editor", is_flag=True, help="Serve the API only.")
-@click.option(
-    "--library",
-    type=click.Path(file_okay=False, path_type=Path),
-    default=DEFAULT_LIBRARY,
-    show_default=True,
-    help="The motion library folder.",
-)
+@library_option
 @click.option("--token", envvar="IXI_STUDIO_TOKEN",
               help="Require 'Authorization: Bearer TOKEN' on every request (needed to bind "
                    "anything but loopback). Also read from $IXI_STUDIO_TOKEN.")  # fmt: skip

@@ -7,8 +7,7 @@ from pathlib import Path
 import click
 
 from engine.tempo import TempoEstimate
-from studio.cli.common import emit_json
-from studio.cli.serve import DEFAULT_LIBRARY
+from studio.cli.common import emit_json, library_option
 from studio.service import Studio
 from studio.soundtrack import MIN_CONFIDENCE, estimate_or_none, import_sound, read_sound
 
@@ -37,13 +36,7 @@ def sound() -> None:
     show_default=True,
     help="Where the motion starts in the sound, s.",
 )
-@click.option(
-    "--library",
-    type=click.Path(file_okay=False, path_type=Path),
-    default=DEFAULT_LIBRARY,
-    show_default=True,
-    help="The motion library folder.",
-)
+@library_option
 @click.option("--json", "as_json", is_flag=True, help="Machine-readable output.")
 def import_command(motion: str, file: Path, tempo_bpm: float | None, offset_s: float,
                    library: Path, as_json: bool) -> None:  # fmt: skip

@@ -11,14 +11,14 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from playwright.sync_api import Browser, Page, sync_playwright
+from playwright.sync_api import Browser, Page
 
 from studio.api import create_app
 from studio.service import Studio
 from tests.studio import http
 from tests.studio.api.conftest import library_copy
 from tests.studio.patience import HANG_S
-from tests.support.chromium import BROWSER_TESTS, CHROMIUM, CHROMIUM_ARGS
+from tests.support.chromium import BROWSER_TESTS, launched
 from tests.support.servers import serve
 
 TIMEOUT_MS = round(1000 * HANG_S)
@@ -44,10 +44,8 @@ def url(tmp_path: Path) -> Iterator[str]:
 
 @pytest.fixture(scope="module")
 def browser() -> Iterator[Browser]:
-    with sync_playwright() as p:
-        launched = p.chromium.launch(executable_path=str(CHROMIUM), args=list(CHROMIUM_ARGS))
-        yield launched
-        launched.close()
+    with launched() as browser:
+        yield browser
 
 
 def open_curves(browser: Browser, url: str, name: str) -> Page:

@@ -19,7 +19,7 @@ import matplotlib.image
 import numpy as np
 import numpy.typing as npt
 import pytest
-from playwright.sync_api import Browser, Locator, Page, sync_playwright
+from playwright.sync_api import Browser, Locator, Page
 from scipy.io import wavfile
 
 from studio.api import create_app
@@ -30,7 +30,7 @@ from tests.studio import http
 from tests.studio.api.conftest import library_copy
 from tests.studio.editor.test_browser import open_page
 from tests.studio.patience import HANG_S, until
-from tests.support.chromium import BROWSER_TESTS, CHROMIUM, CHROMIUM_ARGS
+from tests.support.chromium import BROWSER_TESTS, launched
 from tests.support.servers import free_port, serve
 from tests.support.sound import click_track
 
@@ -85,11 +85,8 @@ def served(tmp_path: Path) -> Iterator[Served]:
 
 @pytest.fixture(scope="module")
 def browser() -> Iterator[Browser]:
-    with sync_playwright() as p:
-        args = [*CHROMIUM_ARGS, AUTOPLAY]
-        launched = p.chromium.launch(executable_path=str(CHROMIUM), args=args)
-        yield launched
-        launched.close()
+    with launched(AUTOPLAY) as browser:
+        yield browser
 
 
 def open_curves(browser: Browser, url: str) -> Page:

@@ -6,11 +6,17 @@ Used by the browser tests, the editor's benchmark and the screenshot script. Nev
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pytest
 
 from studio.editor import Editor
+
+if TYPE_CHECKING:
+    from playwright.sync_api import Browser
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_ARGS = (
@@ -41,3 +47,19 @@ def without_environment_map(editor: Editor) -> None:
     WebGL spends 15-20 s of a page's main thread preparing it on two cores (three editor tests
     took 82-88 s with it, 49-50 s without), and what the browser tests read is not lit."""
     editor.server.scene.configure_environment_map(None)
+
+
+@contextlib.contextmanager
+def launched(*extra_args: str) -> Iterator[Browser]:
+    """Debian's chromium under Playwright, with `CHROMIUM_ARGS` and ``extra_args``; closed on
+    the way out."""
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        browser = p.chromium.launch(
+            executable_path=str(CHROMIUM), args=[*CHROMIUM_ARGS, *extra_args]
+        )
+        try:
+            yield browser
+        finally:
+            browser.close()

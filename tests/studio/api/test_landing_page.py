@@ -12,16 +12,13 @@ from studio.motion_file import save_motion
 from studio.service import Studio
 from tests.studio.api.conftest import library_copy
 from tests.studio.patience import HANG_S, nodding, patient_robot
-from tests.support.chromium import CHROMIUM, CHROMIUM_ARGS
+from tests.support.chromium import BROWSER_TESTS, launched
 from tests.support.servers import serve
 
 TIMEOUT_MS = round(1000 * HANG_S)
 """Every wait's bound: a hang, not a pace (chromium renders in software)."""
 
-pytestmark = [
-    pytest.mark.browser,
-    pytest.mark.skipif(not CHROMIUM.exists(), reason="Debian's chromium is not installed"),
-]
+pytestmark = BROWSER_TESTS
 
 
 @pytest.fixture
@@ -38,29 +35,23 @@ def page_url(tmp_path: Path) -> Iterator[str]:
 
 
 def test_the_page_lists_the_library_and_plays_a_motion(page_url: str) -> None:
-    from playwright.sync_api import expect, sync_playwright
+    from playwright.sync_api import expect
 
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=list(CHROMIUM_ARGS))
-        try:
-            page = browser.new_page()
-            page.set_default_timeout(TIMEOUT_MS)
-            page.goto(page_url + "/")
-            rows = page.locator("#motions tr[data-name]")
-            expect(rows).to_have_count(4, timeout=TIMEOUT_MS)
-            nod = page.locator('#motions tr[data-name="nod-yes"]')
-            expect(nod.locator(".verdict")).to_have_text("approved", timeout=TIMEOUT_MS)
-            expect(page.locator("#robot-state")).to_have_text("idle", timeout=TIMEOUT_MS)
-            play = page.get_by_role("button", name="Play nodding")
-            expect(play).to_be_enabled(timeout=TIMEOUT_MS)
-            play.click()
-            expect(page.locator("#robot-message")).to_have_text(
-                "Playing nodding.", timeout=TIMEOUT_MS
-            )
-            # The state follows the twin: it loads the approach, then runs the motion.
-            expect(page.locator("#robot-state")).to_have_text("running", timeout=TIMEOUT_MS)
-            expect(page.locator("#robot-motion")).to_have_text("nodding", timeout=TIMEOUT_MS)
-            page.get_by_role("button", name="Stop", exact=True).click()
-            expect(page.locator("#robot-state")).to_have_text("idle", timeout=TIMEOUT_MS)
-        finally:
-            browser.close()
+    with launched() as browser:
+        page = browser.new_page()
+        page.set_default_timeout(TIMEOUT_MS)
+        page.goto(page_url + "/")
+        rows = page.locator("#motions tr[data-name]")
+        expect(rows).to_have_count(4, timeout=TIMEOUT_MS)
+        nod = page.locator('#motions tr[data-name="nod-yes"]')
+        expect(nod.locator(".verdict")).to_have_text("approved", timeout=TIMEOUT_MS)
+        expect(page.locator("#robot-state")).to_have_text("idle", timeout=TIMEOUT_MS)
+        play = page.get_by_role("button", name="Play nodding")
+        expect(play).to_be_enabled(timeout=TIMEOUT_MS)
+        play.click()
+        expect(page.locator("#robot-message")).to_have_text("Playing nodding.", timeout=TIMEOUT_MS)
+        # The state follows the twin: it loads the approach, then runs the motion.
+        expect(page.locator("#robot-state")).to_have_text("running", timeout=TIMEOUT_MS)
+        expect(page.locator("#robot-motion")).to_have_text("nodding", timeout=TIMEOUT_MS)
+        page.get_by_role("button", name="Stop", exact=True).click()
+        expect(page.locator("#robot-state")).to_have_text("idle", timeout=TIMEOUT_MS)

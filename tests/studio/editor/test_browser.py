@@ -15,7 +15,7 @@ import numpy as np
 import numpy.typing as npt
 import pytest
 import viser.transforms as tf
-from playwright.sync_api import Browser, Page, sync_playwright
+from playwright.sync_api import Browser, Page
 
 from studio.editor import Editor
 from studio.editor.path import PALETTE
@@ -25,8 +25,7 @@ from studio.service import Studio
 from tests.studio.patience import HANG_S, nodding, patient_robot, until
 from tests.support.chromium import (
     BROWSER_TESTS,
-    CHROMIUM,
-    CHROMIUM_ARGS,
+    launched,
     without_environment_map,
 )
 from tests.support.servers import free_port
@@ -49,10 +48,8 @@ RED_NEAR_JS = """([lo, hi, r, g, b]) => {
 
 @pytest.fixture(scope="module")
 def browser() -> Iterator[Browser]:
-    with sync_playwright() as p:
-        launched = p.chromium.launch(executable_path=str(CHROMIUM), args=list(CHROMIUM_ARGS))
-        yield launched
-        launched.close()
+    with launched() as browser:
+        yield browser
 
 
 def open_page(browser: Browser, editor: Editor) -> Page:

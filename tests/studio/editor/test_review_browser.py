@@ -7,7 +7,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 
 import pytest
-from playwright.sync_api import Browser, Page, sync_playwright
+from playwright.sync_api import Browser, Page
 
 from engine.motion import Motion
 from studio.editor import Editor
@@ -15,8 +15,7 @@ from studio.service import Studio
 from tests.studio.patience import HANG_S
 from tests.support.chromium import (
     BROWSER_TESTS,
-    CHROMIUM,
-    CHROMIUM_ARGS,
+    launched,
     without_environment_map,
 )
 from tests.support.servers import free_port
@@ -29,10 +28,8 @@ pytestmark = BROWSER_TESTS
 
 @pytest.fixture(scope="module")
 def browser() -> Iterator[Browser]:
-    with sync_playwright() as p:
-        launched = p.chromium.launch(executable_path=str(CHROMIUM), args=list(CHROMIUM_ARGS))
-        yield launched
-        launched.close()
+    with launched() as browser:
+        yield browser
 
 
 @pytest.fixture
