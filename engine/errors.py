@@ -13,3 +13,7 @@ class GeometryError(IxiError):
 
 class KinematicsError(IxiError):
     """Poses or wheel angles handed to the kinematics are malformed or out of range."""
+
+
+class IdentificationError(IxiError):
+    """An identification experiment's design or data is malformed or past a limit."""
