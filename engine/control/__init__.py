@@ -8,6 +8,7 @@ docs/control.md explains the models and the choices. One concept per module:
 
 - `design`: the constants, the plant models (`Plant`, `plant`), C(z) and F(z);
 - `loop_margins`: `Margins` and `margins` of the loop C·P;
+- `robot_model`: `RobotModel`, one robot's wheels around the nominal plant, and random ones;
 - `options`: `LoopOptions`, the one checked set of options of `simulate` and `WheelLoop`;
 - `loop`: `simulate`, `Simulation`, `WheelLoop`, `LoopStep`, and the loop's start at rest;
 - `discrete`: the discretised systems that the kernel runs;
@@ -35,17 +36,20 @@ from engine.control.design import (
     THESIS_DEAD_BAND_PCT,
     TIMESTAMP_EVENTS,
     TIMESTAMP_ORDER,
+    FeedforwardModel,
     Plant,
     continuous_controller,
     controller,
     feedforward,
     plant,
     quantize,
+    resonance_rad_s,
 )
 from engine.control.estimator import timestamp_estimate
 from engine.control.loop import LoopStep, Simulation, WheelLoop, simulate
 from engine.control.loop_margins import Margins, margins
 from engine.control.options import LoopOptions
+from engine.control.robot_model import RobotModel, WheelModel, nominal_robot, random_robot
 
 __all__ = [
     "CONTROLLER_GAIN",
@@ -66,18 +70,24 @@ __all__ = [
     "TIMESTAMP_EVENTS",
     "TIMESTAMP_ORDER",
     "ControlError",
+    "FeedforwardModel",
     "LoopOptions",
     "LoopStep",
     "Margins",
     "Plant",
+    "RobotModel",
     "Simulation",
     "WheelLoop",
+    "WheelModel",
     "continuous_controller",
     "controller",
     "feedforward",
     "margins",
+    "nominal_robot",
     "plant",
     "quantize",
+    "random_robot",
+    "resonance_rad_s",
     "simulate",
     "timestamp_estimate",
 ]

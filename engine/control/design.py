@@ -78,6 +78,34 @@ class Plant:
     """Steady duty that holds the wheel at an angle, per rad: 1/P(0), or 0 where P integrates."""
 
 
+@dataclass(frozen=True)
+class FeedforwardModel:
+    """A wheel's own feedforward F(s) ≈ P⁻¹(s), proper: a calibration's refit (thesis §7.3).
+
+    Coefficients in descending powers of s, duty % per rad. For the integrating plant F has a
+    zero at s = 0 (`num[-1] == 0`), as P has its pole there.
+    """
+
+    num: tuple[float, ...]
+    den: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        num = tuple(float(v) for v in self.num)
+        den = tuple(float(v) for v in self.den)
+        if not num or not den or len(num) > len(den):
+            raise ControlError(f"feedforward {num}/{den}: must be proper, with a non-empty den")
+        if not all(math.isfinite(v) for v in num + den) or den[0] == 0.0:
+            raise ControlError(f"feedforward den = {den}: finite, with a non-zero leading term")
+        if np.any(np.real(np.roots(den)) >= 0.0):
+            raise ControlError(f"feedforward den = {den}: every pole must be stable (Re < 0)")
+        object.__setattr__(self, "num", num)
+        object.__setattr__(self, "den", den)
+
+    @property
+    def transfer(self) -> signal.TransferFunction:
+        return signal.TransferFunction(self.num, self.den)
+
+
 def continuous_controller() -> signal.TransferFunction:
     """C(s) of eq. (7.1), built from its design: gain 650, lead zero 10/3 Hz, poles 30 Hz.
 
@@ -98,16 +126,24 @@ def controller(rate_hz: float = RATE_HZ) -> signal.TransferFunction:
     return continuous_controller().to_discrete(dt_s, method="bilinear")
 
 
-def plant(name: str = DEFAULT_PLANT, roll_off_hz: float = ROLL_OFF_HZ) -> Plant:
+def plant(
+    name: str = DEFAULT_PLANT, roll_off_hz: float = ROLL_OFF_HZ, pole_scale: float = 1.0
+) -> Plant:
     """The continuous plant model `name` ("integrating" or "identified") and its feedforward.
 
     `roll_off_hz` moves the roll-off pole, to study its effect on the margins; `simulate`
-    always uses `ROLL_OFF_HZ`.
+    always uses `ROLL_OFF_HZ`. `pole_scale` moves the drive's resonance, the complex pole
+    pair (`RESONANCE_RAD_S`, damping kept), by that factor and keeps the low-frequency gain:
+    one robot's wheel (docs/identification.md). Its `inverse` is then that wheel's exact
+    feedforward model, not the nominal one.
     """
     roll_off = float(roll_off_hz)
     if not (math.isfinite(roll_off) and roll_off > 0):
         raise ControlError(f"roll_off_hz = {roll_off_hz!r}: must be finite and > 0")
-    return _plant(checked_plant_name(name), roll_off)
+    scale = float(pole_scale)
+    if not (math.isfinite(scale) and scale > 0):
+        raise ControlError(f"pole_scale = {pole_scale!r}: must be finite and > 0")
+    return _plant(checked_plant_name(name), roll_off, scale)
 
 
 def feedforward(
@@ -149,8 +185,18 @@ def _slow_pole_index(poles: npt.NDArray[np.complex128]) -> int:
     return int(real[np.argmin(np.abs(poles[real]))])
 
 
-@lru_cache(maxsize=32)
-def _plant(name: str, roll_off_hz: float) -> Plant:
+def _resonance_indices(poles: npt.NDArray[np.complex128]) -> npt.NDArray[np.intp]:
+    return np.flatnonzero(np.abs(poles.imag) >= 1e-9)
+
+
+def resonance_rad_s() -> float:
+    """Natural frequency of the nominal drive's complex pole pair, rad/s (about 35: 5.6 Hz)."""
+    poles = np.roots(INVERSE_FIT_NUM).astype(np.complex128)
+    return float(np.abs(poles[_resonance_indices(poles)[0]]))
+
+
+@lru_cache(maxsize=64)
+def _plant(name: str, roll_off_hz: float, pole_scale: float = 1.0) -> Plant:
     # P = 1/(7.3): its poles are the fit's zeros and vice versa.
     poles = np.roots(INVERSE_FIT_NUM).astype(np.complex128)
     zeros = np.roots(INVERSE_FIT_DEN).astype(np.complex128)
@@ -158,9 +204,17 @@ def _plant(name: str, roll_off_hz: float) -> Plant:
     fit = signal.TransferFunction(INVERSE_FIT_NUM, INVERSE_FIT_DEN)
     w_roll = 2 * math.pi * roll_off_hz
     slow = _slow_pole_index(poles)
+    if pole_scale != 1.0:
+        # The pair moves by the factor; the gain rises by its square, so that P(s) is unchanged
+        # where s is far below the resonance: the wheel's static (or velocity) gain stays.
+        pair = _resonance_indices(poles)
+        poles[pair] *= pole_scale
+        gain *= pole_scale**2
+        fit_num = np.real(np.poly(poles)) / gain
+        fit = signal.TransferFunction(fit_num, np.real(np.poly(zeros)))
     if name == "identified":
         inverse = fit
-        hold = INVERSE_FIT_NUM[-1] / INVERSE_FIT_DEN[-1]
+        hold = float(np.asarray(fit.num)[-1] / np.asarray(fit.den)[-1])
     else:
         # The slow real pole (−3.95 rad/s) moves to the origin, in the plant and its inverse.
         poles = poles.copy()

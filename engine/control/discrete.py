@@ -10,7 +10,7 @@ import numpy.typing as npt
 from scipy import signal
 
 from engine.control.checks import ControlError
-from engine.control.design import controller, plant
+from engine.control.design import FeedforwardModel, controller, plant
 from engine.control.loop_kernel import STATES, LoopSystem
 
 FloatArray = npt.NDArray[np.float64]
@@ -44,7 +44,8 @@ class Design:
     hold_pct_per_rad: float
     """The plant's `Plant.hold_pct_per_rad`."""
     system: LoopSystem
-    """The same systems as the kernel takes them."""
+    """The same systems as the kernel takes them, for one channel: `channel_system` stacks
+    them (its (K,) fields here 0-d)."""
 
 
 def _padded(matrix: FloatArray) -> FloatArray:
@@ -67,10 +68,18 @@ def _discrete_ss(tf: signal.TransferFunction) -> StateSpace:
     )
 
 
-@lru_cache(maxsize=16)
-def design(name: str, rate_hz: float) -> Design:
-    """The discretised loop of the plant model `name` (checked) at `rate_hz` (checked)."""
-    model = plant(name)
+@lru_cache(maxsize=64)
+def design(
+    name: str,
+    rate_hz: float,
+    pole_scale: float = 1.0,
+    feedforward: FeedforwardModel | None = None,
+) -> Design:
+    """The discretised loop of the plant model `name` (checked) at `rate_hz` (checked): with
+    its resonance moved by `pole_scale` (`engine.control.plant`), and with `feedforward` in
+    place of the nominal plant's inverse where one is given (a calibrated wheel's)."""
+    model = plant(name, pole_scale=pole_scale)
+    nominal = plant(name)
     dt_s = 1.0 / rate_hz
     # Velocity model V = s·P (proper, as P is strictly proper); the angle is its integral, so
     # the kernel can clip the angle's increment (the speed) and keep V's state as it is.
@@ -92,9 +101,14 @@ def design(name: str, rate_hz: float) -> Design:
     C_aug[0, n] = 1.0
     # ZOH: the duty is held over each sample, so this is the plant's exact sampled response.
     Ad, Bd, _, _, _ = signal.cont2discrete((A_aug, B_aug, C_aug, np.zeros((1, 1))), dt_s, "zoh")
-    ff = model.inverse.to_discrete(dt_s, method="bilinear")
+    # The controller and the feedforward are designed on the nominal plant, whatever the wheel,
+    # unless a wheel brings its own feedforward.
+    inverse = nominal.inverse if feedforward is None else feedforward.transfer
+    ff = inverse.to_discrete(dt_s, method="bilinear")
     ff_num, ff_den = np.ravel(ff.num), np.ravel(ff.den)
-    differenced = model.hold_pct_per_rad == 0.0
+    differenced = (
+        nominal.hold_pct_per_rad == 0.0 if feedforward is None else feedforward.num[-1] == 0.0
+    )
     if differenced:
         # F(z) has a zero at z = 1 (Tustin keeps s = 0 there), but its expanded coefficients
         # only sum to ~1e-12: a held pose would creep. Deflate it and difference the input.
@@ -104,9 +118,9 @@ def design(name: str, rate_hz: float) -> Design:
     ffw = _discrete_ss(signal.TransferFunction(ff_num, ff_den, dt=dt_s))
     system = LoopSystem(
         ctrl_a=ctrl.A, ctrl_b=ctrl.B, ctrl_c=ctrl.C, ctrl_d=ctrl.D,
-        ff_a=ffw.A, ff_b=ffw.B, ff_c=ffw.C, ff_d=ffw.D, ff_differenced=bool(differenced),
+        ff_a=ffw.A, ff_b=ffw.B, ff_c=ffw.C, ff_d=np.array(ffw.D), ff_differenced=bool(differenced),
         plant_a=_padded(Ad[:n, :n]), plant_b=_padded(Bd[:n, 0]),
-        plant_e=_padded(Ad[n, :n]), plant_f=float(Bd[n, 0]),
+        plant_e=_padded(Ad[n, :n]), plant_f=np.array(Bd[n, 0]),
     )  # fmt: skip
     return Design(
         controller=ctrl,
@@ -115,3 +129,29 @@ def design(name: str, rate_hz: float) -> Design:
         hold_pct_per_rad=model.hold_pct_per_rad,
         system=system,
     )
+
+
+def channel_system(designs: list[Design]) -> tuple[LoopSystem, FloatArray, FloatArray]:
+    """The kernel's system for channels with these designs, one a channel (all of one plant
+    model and rate), with each channel's plant-at-rest state (K, `STATES`) and hold (K,).
+
+    The controller is every channel's; the feedforward and the plant are stacked per channel.
+    """
+    first = designs[0].system
+    if any(d.system.ff_differenced != first.ff_differenced for d in designs):
+        raise ControlError("every wheel's feedforward must have a zero at s = 0, or none")
+
+    def stacked(field: str) -> FloatArray:
+        return np.ascontiguousarray(np.stack([getattr(d.system, field) for d in designs]))
+
+    system = LoopSystem(
+        ctrl_a=first.ctrl_a, ctrl_b=first.ctrl_b, ctrl_c=first.ctrl_c, ctrl_d=first.ctrl_d,
+        ff_a=stacked("ff_a"), ff_b=stacked("ff_b"), ff_c=stacked("ff_c"),
+        ff_d=np.array([d.system.ff_d for d in designs]),
+        ff_differenced=first.ff_differenced,
+        plant_a=stacked("plant_a"), plant_b=stacked("plant_b"), plant_e=stacked("plant_e"),
+        plant_f=np.array([d.system.plant_f for d in designs]),
+    )  # fmt: skip
+    rest = np.ascontiguousarray(np.stack([d.plant_hold for d in designs]))
+    hold = np.array([d.hold_pct_per_rad for d in designs])
+    return system, rest, hold

@@ -16,7 +16,7 @@ from engine.control.design import (
     SPEED_LIMIT_RAD_S,
     quantize,
 )
-from engine.control.discrete import design
+from engine.control.discrete import Design, channel_system, design
 from engine.control.estimator import estimator_state
 from engine.control.jit import plain
 from engine.control.loop_kernel import LoopOutputs, LoopSettings, LoopState, LoopSystem
@@ -149,7 +149,7 @@ def _start(
     at `theta0`, the controller settled on its first error r0 − count(θ0), the feedforward on
     r0. The one place that sets up a loop, so that `simulate` and `WheelLoop` start alike."""
     options = _DEFAULT_OPTIONS if options is None else options
-    d = design(options.plant, options.rate_hz)
+    system, rest, hold = _systems(options, batch)
     settings = LoopSettings(
         gains=options.gains(batch).reshape(-1),
         dead_band_pct=options.dead_band(batch).reshape(-1),
@@ -162,19 +162,42 @@ def _start(
         order=options.timestamp_order,
         capture_ticks=options.capture_ticks_per_sample,
     )
-    differenced = d.system.ff_differenced
+    nominal = design(options.plant, options.rate_hz)
+    ff_inputs = np.zeros_like(r0) if system.ff_differenced else r0
     state = LoopState(
-        xc=d.controller.steady(r0 - quantize(theta0)),
-        xf=d.feedforward.steady(np.zeros_like(r0) if differenced else r0),
+        xc=nominal.controller.steady(r0 - quantize(theta0)),
+        xf=_steady(system.ff_a, system.ff_b, ff_inputs),
         # Plant input v = gain·duty; the state that holds θ0 is the nominal one for v = θ0/P(0).
-        xz=np.ascontiguousarray(np.outer(theta0 * d.hold_pct_per_rad, d.plant_hold)),
+        xz=np.ascontiguousarray((theta0 * hold)[:, np.newaxis] * rest),
         theta_rad=theta0.copy(),
         counts=np.floor(theta0 / ENCODER_STEP_RAD + 0.5),
         # Before the first sample the reference was r0: the differenced feedforward starts at 0.
         r_prev_rad=r0.copy(),
         estimator=estimator_state(r0.size, options.timestamp_events, options.timestamp_order),
     )
-    return d.system, settings, state
+    return system, settings, state
+
+
+def _systems(options: LoopOptions, batch: int) -> tuple[LoopSystem, FloatArray, FloatArray]:
+    """Every channel's system (`channel_system`), designed once per distinct wheel."""
+    scales = options.pole_scales(batch).reshape(-1)
+    models = options.feedforward_models or (None,) * N_WHEELS
+    cache: dict[tuple[float, int], Design] = {}
+    designs = []
+    for ch, scale in enumerate(scales.tolist()):
+        wheel = ch % N_WHEELS
+        key = (scale, wheel if models[wheel] is not None else -1)
+        if key not in cache:
+            cache[key] = design(options.plant, options.rate_hz, scale, models[wheel])
+        designs.append(cache[key])
+    return channel_system(designs)
+
+
+def _steady(a: FloatArray, b: FloatArray, u: FloatArray) -> FloatArray:
+    """Per-channel states (K, n) at rest under constant inputs u (K,): x = (I − A)⁻¹ B u."""
+    n = a.shape[1]
+    unit = np.linalg.solve(np.eye(n) - a, b[..., np.newaxis])[..., 0]
+    return np.ascontiguousarray(unit * u[:, np.newaxis])
 
 
 def _outputs(n_samples: int, channels: int) -> LoopOutputs:

@@ -30,7 +30,10 @@ STATES = 4
 
 
 class LoopSystem(NamedTuple):
-    """The discretised loop of one plant at one rate: what `engine.control.discrete` designs."""
+    """The discretised loop of K channels at one rate: what `engine.control.discrete` designs.
+
+    The controller is every channel's; the feedforward and the plant are per channel (rows),
+    since each wheel of a calibrated robot has its own (docs/identification.md)."""
 
     ctrl_a: FloatArray
     """(`STATES`, `STATES`) the controller C(z)'s A."""
@@ -38,18 +41,20 @@ class LoopSystem(NamedTuple):
     ctrl_c: FloatArray
     ctrl_d: float
     ff_a: FloatArray
-    """(`STATES`, `STATES`) the feedforward F(z)'s A."""
+    """(K, `STATES`, `STATES`) each channel's feedforward F(z)'s A."""
     ff_b: FloatArray
     ff_c: FloatArray
-    ff_d: float
+    ff_d: FloatArray
+    """(K,) each channel's feedforward D."""
     ff_differenced: bool
     """The feedforward is F(z)·z/(z − 1) and takes r_k − r_(k−1): F's zero at z = 1 exactly."""
     plant_a: FloatArray
-    """ZOH step of the plant's velocity-model state."""
+    """(K, `STATES`, `STATES`) ZOH step of each channel's plant velocity-model state."""
     plant_b: FloatArray
     plant_e: FloatArray
-    """Angle increment over one step: Δθ = E·z + F·v, the exact ZOH integral of the velocity."""
-    plant_f: float
+    """(K, `STATES`) angle increment over one step: Δθ = E·z + F·v, the exact ZOH integral."""
+    plant_f: FloatArray
+    """(K,)"""
 
 
 class LoopSettings(NamedTuple):
@@ -182,8 +187,8 @@ def _compile(stamp: str) -> _Advance:
                         if ff_differenced
                         else r
                     )
-                    command = _output(ff_c, xf, ch, command + ff_d * rf)
-                    _update(ff_a, ff_b, xf, ch, rf, tmp)
+                    command = _output(ff_c[ch], xf, ch, command + ff_d[ch] * rf)
+                    _update(ff_a[ch], ff_b[ch], xf, ch, rf, tmp)
                 u = min(max(command, -limit), limit)
                 angles[k, ch] = th
                 measured[k, ch] = seen
@@ -193,10 +198,10 @@ def _compile(stamp: str) -> _Advance:
                 # friction drive holds unpowered, while the drive's own state relaxes unforced.
                 held = abs(u) < dead_band[ch]
                 v = 0.0 if held else gains[ch] * u
-                delta = _output(plant_e, xz, ch, plant_f * v)
+                delta = _output(plant_e[ch], xz, ch, plant_f[ch] * v)
                 # The piezo slips beyond its top speed: the wheel gains no more than that.
                 delta = 0.0 if held else min(max(delta, -max_step_rad), max_step_rad)
-                _update(plant_a, plant_b, xz, ch, v, tmp)
+                _update(plant_a[ch], plant_b[ch], xz, ch, v, tmp)
                 th_next = th + delta
                 c_next = count_of(th_next, step_rad)
                 # The fit changes only with new events; between them it is only re-evaluated.

@@ -8,6 +8,7 @@ import numpy as np
 import numpy.typing as npt
 
 from engine.control.checks import (
+    ControlError,
     check_estimator,
     checked_dead_band,
     checked_per_wheel,
@@ -22,6 +23,7 @@ from engine.control.design import (
     RATE_HZ,
     TIMESTAMP_EVENTS,
     TIMESTAMP_ORDER,
+    FeedforwardModel,
     checked_plant_name,
     checked_rate,
 )
@@ -65,6 +67,13 @@ class LoopOptions:
     scalar, (6,) or (B, 6) (0: none; `THESIS_DEAD_BAND_PCT` reproduces the thesis's static
     error). Once made, the checked values: a read-only float64 array, (6,) for a scalar."""
 
+    pole_scale: npt.ArrayLike | None = None
+    """Each wheel's drive resonance relative to the nominal plant's (`engine.control.plant`),
+    (6,) or (B, 6), each > 0 (None: ones, the nominal plant). Once made, a read-only array."""
+    feedforward_models: tuple[FeedforwardModel | None, ...] | None = None
+    """Each wheel's own feedforward F(s) (a calibration's refit), six of them, None where a
+    wheel keeps the nominal one (None: all nominal)."""
+
     def __post_init__(self) -> None:
         def normalise(name: str, value: object) -> None:
             object.__setattr__(self, name, value)  # frozen: set once, here
@@ -78,6 +87,22 @@ class LoopOptions:
         check_estimator(self.timestamp_events, self.timestamp_order)
         normalise("capture_ticks_per_sample", checked_ticks(self.capture_ticks_per_sample))
         dead_band = checked_dead_band(self.dead_band_pct, DUTY_LIMIT_PCT)
+        scales = checked_per_wheel(
+            "pole_scale", np.ones(6) if self.pole_scale is None else self.pole_scale, positive=True
+        )
+        scales.setflags(write=False)
+        normalise("pole_scale", scales)
+        models = self.feedforward_models
+        if models is not None:
+            models = tuple(models)
+            if len(models) != 6 or not all(
+                m is None or isinstance(m, FeedforwardModel) for m in models
+            ):
+                raise ControlError(
+                    "feedforward_models must be six FeedforwardModel or None, "
+                    f"got {self.feedforward_models!r}"
+                )
+            normalise("feedforward_models", models)
         # Copies the caller cannot change, nor anyone else: the options are a value.
         gains.setflags(write=False)
         dead_band.setflags(write=False)
@@ -87,6 +112,10 @@ class LoopOptions:
     def gains(self, batch: int) -> FloatArray:
         """The plant gain factors of `batch` motions, a fresh (`batch`, 6) array."""
         return per_motion("gain_spread", np.asarray(self.gain_spread), batch)
+
+    def pole_scales(self, batch: int) -> FloatArray:
+        """The resonance factors of `batch` motions, a fresh (`batch`, 6) array."""
+        return per_motion("pole_scale", np.asarray(self.pole_scale), batch)
 
     def dead_band(self, batch: int) -> FloatArray:
         """The dead bands of `batch` motions in duty %, a fresh (`batch`, 6) array."""

@@ -28,7 +28,9 @@ def noise_units(seed: int, amplitude_units: int, samples: int) -> IntArray:
     if not (0 < seed < 2**32):
         raise IdentificationError(f"seed = {seed}: must be in [1, 2^32)")
     if not (0 <= amplitude_units <= MAX_AMPLITUDE_UNITS):
-        raise IdentificationError(f"amplitude_units = {amplitude_units}: must be in [0, {MAX_AMPLITUDE_UNITS}]")
+        raise IdentificationError(
+            f"amplitude_units = {amplitude_units}: must be in [0, {MAX_AMPLITUDE_UNITS}]"
+        )
     if samples < 0:
         raise IdentificationError(f"samples = {samples}: must be >= 0")
     states = np.empty(samples, dtype=np.uint64)

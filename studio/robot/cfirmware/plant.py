@@ -9,7 +9,7 @@ import numpy as np
 import numpy.typing as npt
 
 from engine.control import DEFAULT_GAIN_SPREAD, ENCODER_STEP_RAD, RATE_HZ, SPEED_LIMIT_RAD_S
-from engine.control.discrete import design
+from engine.control.discrete import channel_system, design
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -17,22 +17,31 @@ IntArray = npt.NDArray[np.int64]
 
 @dataclass(frozen=True)
 class PlantDesign:
-    """The discretised plant of `engine.control` (padded to the kernel's four states)."""
+    """The discretised plant of each wheel, as `engine.control`'s kernel runs it (rows:
+    wheels; padded to the kernel's four states)."""
 
     a: FloatArray
+    """(6, 4, 4)"""
     b: FloatArray
+    """(6, 4)"""
     e: FloatArray
-    f: float
+    """(6, 4)"""
+    f: FloatArray
+    """(6,)"""
     hold: FloatArray
-    hold_pct_per_rad: float
+    """(6, 4) the state at rest under a unit input."""
+    hold_pct_per_rad: FloatArray
+    """(6,)"""
 
 
-def plant_design(name: str) -> PlantDesign:
-    """The plant `name` as the kernel runs it (`engine.control.discrete.design`)."""
-    d = design(name, float(RATE_HZ))
-    s = d.system
-    return PlantDesign(s.plant_a, s.plant_b, s.plant_e, s.plant_f, d.plant_hold,
-                       d.hold_pct_per_rad)  # fmt: skip
+def plant_design(name: str, pole_scale: tuple[float, ...] | None = None) -> PlantDesign:
+    """The plant `name` of each wheel, its resonance moved by `pole_scale` (None: the nominal
+    plant's), as the kernel runs it (`engine.control.discrete.design`)."""
+    scales = (1.0,) * 6 if pole_scale is None else tuple(float(v) for v in pole_scale)
+    designs = [design(name, float(RATE_HZ), scale) for scale in scales]
+    system, rest, hold = channel_system(designs)
+    return PlantDesign(system.plant_a, system.plant_b, system.plant_e, system.plant_f, rest,
+                       hold)  # fmt: skip
 
 
 def counts_of(angles: FloatArray) -> IntArray:
@@ -73,18 +82,23 @@ class WheelPlant:
 
     The kernel (`advance`) steps plant and controller together: measure, control, saturate,
     then the plant's held-duty step. This is that plant step alone, operation for operation:
-    the velocity model's ZOH step on the same matrices and the angle's increment clipped to
-    the top speed (no dead band), so that a controller elsewhere (the C firmware) drives the
-    wheels `engine.control.simulate` would."""
+    the velocity model's ZOH step on the same matrices, the angle's increment clipped to the
+    top speed, and a wheel below its dead band held, so that a controller elsewhere (the C
+    firmware, the identification experiment) drives the wheels `engine.control.simulate`
+    would. Each wheel may be its own (`pole_scale`, `dead_band_pct`: a twin's robot)."""
 
     def __init__(
         self,
         name: str,
         initial_angles: FloatArray,
         gain_spread: tuple[float, ...] = DEFAULT_GAIN_SPREAD,
+        *,
+        pole_scale: tuple[float, ...] | None = None,
+        dead_band_pct: tuple[float, ...] | None = None,
     ) -> None:
-        self.design = plant_design(name)
+        self.design = plant_design(name, pole_scale)
         self.gains = np.array(gain_spread, dtype=np.float64)
+        self.dead_band = np.zeros(6) if dead_band_pct is None else np.array(dead_band_pct, float)
         self.theta = np.array(initial_angles, dtype=np.float64)
         self.z = np.zeros((6, 4))
         self.rest()
@@ -92,7 +106,7 @@ class WheelPlant:
     def rest(self) -> None:
         """At rest where the wheels are (the state that holds them there)."""
         d = self.design
-        self.z = np.outer(self.theta * d.hold_pct_per_rad, d.hold)
+        self.z = (self.theta * d.hold_pct_per_rad)[:, np.newaxis] * d.hold
 
     @property
     def counts(self) -> IntArray:
@@ -102,14 +116,15 @@ class WheelPlant:
         """One sample with `duty_pct` held: the kernel's plant step (each wheel's products
         summed in the kernel's order, the six wheels at once)."""
         d = self.design
-        v = self.gains * duty_pct
+        held = np.abs(duty_pct) < self.dead_band
+        v = np.where(held, 0.0, self.gains * duty_pct)
         delta = d.f * v
         for i in range(4):
-            delta = delta + d.e[i] * self.z[:, i]
+            delta = delta + d.e[:, i] * self.z[:, i]
         limit = SPEED_LIMIT_RAD_S / RATE_HZ
-        delta = np.minimum(np.maximum(delta, -limit), limit)
-        nxt = np.outer(v, d.b)
+        delta = np.where(held, 0.0, np.minimum(np.maximum(delta, -limit), limit))
+        nxt = v[:, np.newaxis] * d.b
         for j in range(4):
-            nxt = nxt + self.z[:, j : j + 1] * d.a[:, j]
+            nxt = nxt + self.z[:, j : j + 1] * d.a[:, :, j]
         self.z = nxt
         self.theta = self.theta + delta
