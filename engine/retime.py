@@ -199,6 +199,7 @@ def retime(
     plant: str = control.DEFAULT_PLANT,
     timestamping: bool = False,
     rhythm: Rhythm = "phrase",
+    robot: control.RobotModel | None = None,
 ) -> Retime:
     """Slow down the phrases that saturate a wheel, make one noisy, ask more than the motor's
     speed or track worse than the warning thresholds, round by round, until the warnings clear;
@@ -213,14 +214,15 @@ def retime(
     the motion would pass 600 s. Of the timings tried the best is the attempt: better than the
     original first, then the fewest warnings, the smallest share of troubled samples, the
     shortest. It is recommended (`Retime.motion`) only if it is better. ``first`` is
-    ``motion``'s review if known; ``plant`` and ``timestamping`` are the review's (`review`).
+    ``motion``'s review if known; ``plant``, ``timestamping`` and ``robot`` are the review's
+    (`review`).
     """
     groups = phrases(motion, rhythm)
     geometry = geometry or Geometry.default()
     before = (
         first
         if first is not None
-        else review(motion, geometry, plant=plant, timestamping=timestamping)
+        else review(motion, geometry, plant=plant, timestamping=timestamping, robot=robot)
     )
     durations = np.diff(motion.times_s)
     factors = np.ones_like(durations)
@@ -241,6 +243,7 @@ def retime(
             plant=plant,
             timestamping=timestamping,
             rate_hz=current.rate_hz,
+            robot=robot,
         )
         rounds += 1
         stretch, trouble = _segment_stretch(motion.stretched(factors), current)

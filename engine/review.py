@@ -113,6 +113,9 @@ class Review:
     """The runs in words, the worst first: "keyframe 2 (t = 0.86 s): hole 1 of the ring hits
     the top stop by 7.01 mm at worst; infeasible from 0.61 s to 1.07 s"; None when feasible.
     What the editor and the CLI show."""
+    robot: str = "nominal"
+    """Whose wheels the loops ran on: "nominal" (the thesis's plant with the default gain
+    spread), or a calibrated robot's name (`engine.control.RobotModel.name`)."""
 
     @functools.cached_property
     def feasible(self) -> BoolArray:
@@ -185,6 +188,18 @@ class Review:
         return _percentile(self.rotation_error_deg, 100)
 
     @functools.cached_property
+    def wheel_error_max_rad(self) -> float:
+        """The largest |measured − reference| of any wheel, rad: what `push --json` reports
+        from the robot as `max_tracking_error_rad` (the count, so up to half a step more)."""
+        return float(np.abs(self.simulation.measured - self.references).max(initial=0.0))
+
+    @functools.cached_property
+    def wheel_error_p95_rad(self) -> float:
+        """95th percentile over the samples of the worst wheel's |true − reference|, rad."""
+        worst = np.abs(self.simulation.angles - self.references).max(axis=1)
+        return _percentile(worst, 95)
+
+    @functools.cached_property
     def peak_wheel_speed_rad_s(self) -> float:
         return float(np.abs(self.wheel_speed_rad_s).max())
 
@@ -225,6 +240,7 @@ def review(
     rate_hz: float = CONTROL_RATE_HZ,
     dead_band_pct: float = 0.0,
     parts: Parts | None = None,
+    robot: control.RobotModel | None = None,
 ) -> Review:
     """Review ``motion`` against ``geometry`` (the reference robot if None) with the ``plant``
     model of `engine.control` (`integrating`, the default, or `identified`), the loop fed back
@@ -232,21 +248,25 @@ def review(
     (0, the default: none; docs/control.md weighs `control.THESIS_DEAD_BAND_PCT`).
     ``parts``: cut the row-wise stages (the workspace check, FK of the simulated wheels, the
     side of the singularity) into parts that the caller runs at once (`engine.parts`); the
-    review is the same to the bit."""
+    review is the same to the bit. ``robot``: run the loops on that robot's own wheels (a
+    calibration's: its plant, gains, resonances, dead bands and feedforwards) instead of
+    ``plant`` and ``dead_band_pct``."""
     geometry = geometry or Geometry.default()
     t, poses, result = feasibility(motion, geometry, rate_hz, parts)
     assert result.angles is not None
     references = stages.held(result.angles)
-    simulation = control.simulate(
-        references,
-        control.LoopOptions(
+    if robot is None:
+        options = control.LoopOptions(
             plant=plant,
             feedforward=True,
             timestamping=timestamping,
             rate_hz=rate_hz,
             dead_band_pct=dead_band_pct,
-        ),
-    )
+        )
+    else:
+        options = robot.loop_options(feedforward=True, timestamping=timestamping, rate_hz=rate_hz)
+        plant = robot.plant
+    simulation = control.simulate(references, options)
     simulated = stages.simulated_poses(geometry, simulation.angles, poses, result.feasible, parts)
     lost = stages.assembly_lost(geometry, simulated, simulation.angles, result.feasible, parts)
     position_error = np.linalg.norm(simulated[:, :3] - poses[:, :3], axis=1)
@@ -290,6 +310,7 @@ def review(
         reason=reason,
         infeasible_runs=runs,
         worst_reason=in_words(runs),
+        robot="nominal" if robot is None else robot.name,
     )
     return _with_warnings(draft)
 

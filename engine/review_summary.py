@@ -65,6 +65,12 @@ class Reviewed(Protocol):
     @property
     def saturation_fraction(self) -> FloatArray: ...
     @property
+    def wheel_error_max_rad(self) -> float: ...
+    @property
+    def wheel_error_p95_rad(self) -> float: ...
+    @property
+    def robot(self) -> str: ...
+    @property
     def peak_wheel_speed_rad_s(self) -> float: ...
     @property
     def peak_wheel_acceleration_rad_s2(self) -> float: ...
@@ -110,6 +116,11 @@ class ReviewSummary:
     """95th percentile of the predicted rotation error, degrees."""
     rot_err_max_deg: float | None
     """Its largest value, degrees."""
+    wheel_err_max_rad: float
+    """The largest predicted |measured − reference| of any wheel, rad: the quantity `push
+    --json` reports from the robot as `max_tracking_error_rad`."""
+    wheel_err_p95_rad: float | None
+    """95th percentile of the worst wheel's predicted |true − reference|, rad."""
     saturation_fraction: float
     """The share of samples in which the worst wheel's duty saturates at ±50 %."""
     saturation_fraction_per_wheel: tuple[float, ...]
@@ -134,6 +145,8 @@ class ReviewSummary:
     """The robot profile it was reviewed against."""
     plant: str
     """The plant model of the simulated wheel loops."""
+    robot: str
+    """Whose wheels: "nominal", or the calibrated robot's name."""
     timestamping: bool
     """Whether the simulated loops fed back the time-stamped estimate."""
     warnings: tuple[str, ...]
@@ -156,6 +169,8 @@ class ReviewSummary:
             pos_err_max_mm=_finite_or_none(review.position_error_max_mm),
             rot_err_p95_deg=_finite_or_none(review.rotation_error_p95_deg),
             rot_err_max_deg=_finite_or_none(review.rotation_error_max_deg),
+            wheel_err_max_rad=review.wheel_error_max_rad,
+            wheel_err_p95_rad=_finite_or_none(review.wheel_error_p95_rad),
             saturation_fraction=float(review.saturation_fraction.max()),
             saturation_fraction_per_wheel=tuple(float(v) for v in review.saturation_fraction),
             peak_wheel_speed_rad_s=review.peak_wheel_speed_rad_s,
@@ -167,6 +182,7 @@ class ReviewSummary:
             sha256=review.sha256,
             geometry_fingerprint=review.geometry_fingerprint,
             plant=review.plant,
+            robot=review.robot,
             timestamping=review.timestamping,
             warnings=review.warnings,
         )

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
-from engine.control import DEFAULT_PLANT
+from engine.control import DEFAULT_PLANT, RobotModel
 from engine.geometry import Geometry
 from engine.motion import Motion
 from engine.retime import Retime, retime
@@ -73,6 +73,8 @@ class Studio:
         self.timestamping = timestamping
         self.fingerprint = self.geometry.fingerprint()
         """The profile's fingerprint, computed once: it keys every cached review."""
+        self.robot: RobotModel | None = None
+        """The calibrated robot whose wheels the reviews run on (`use_robot`); None: nominal."""
         self._reviews: OrderedDict[tuple[str, str, str, bool], tuple[Review, float]] = OrderedDict()
         self._reviews_lock = threading.Lock()
         self._listeners: Listeners[Change] = Listeners()
@@ -144,20 +146,36 @@ class Studio:
 
     # --- reviews ---------------------------------------------------------------------------
 
+    def use_robot(self, robot: RobotModel | None) -> None:
+        """Review on ``robot``'s own wheels from now on (a connected robot's calibration), or on
+        the nominal plant (None). Reviews already made stay cached under their own model."""
+        self.robot = robot
+
+    @property
+    def model(self) -> str:
+        """Which model the reviews run on: the plant, or the calibrated robot's name."""
+        return self.plant if self.robot is None else f"{self.robot.plant}:{self.robot.name}"
+
     def review(self, motion: Motion, timestamping: bool | None = None, keep: bool = True) -> Review:
         """The review of ``motion``, from the cache when this exact motion was reviewed with
         the same feedback (``timestamping``; None: the studio's default). ``keep``: cache the
         result; False for a drag's previews, a new motion twenty times a second that nobody
         asks for again (each review holds several MB)."""
         stamped = self._stamped(timestamping)
-        key = (motion.sha256(), self.fingerprint, self.plant, stamped)
+        robot = self.robot
+        key = (motion.sha256(), self.fingerprint, self.model, stamped)
         with self._reviews_lock:
             cached = self._reviews.get(key)
             if cached is not None:
                 self._reviews.move_to_end(key)
                 return cached[0]
         result = review(
-            motion, self.geometry, plant=self.plant, timestamping=stamped, parts=row_pool.parts()
+            motion,
+            self.geometry,
+            plant=self.plant,
+            timestamping=stamped,
+            parts=row_pool.parts(),
+            robot=robot,
         )
         if not keep:
             return result
@@ -181,7 +199,7 @@ class Studio:
         return self.timestamping if timestamping is None else bool(timestamping)
 
     def _cached(self, motion_sha256: str, timestamping: bool | None) -> tuple[Review, float] | None:
-        key = (motion_sha256, self.fingerprint, self.plant, self._stamped(timestamping))
+        key = (motion_sha256, self.fingerprint, self.model, self._stamped(timestamping))
         with self._reviews_lock:
             return self._reviews.get(key)
 
@@ -189,7 +207,9 @@ class Studio:
         """The retime of ``motion`` under the same model as `review`."""
         stamped = self._stamped(timestamping)
         first = self.review(motion, timestamping=stamped)
-        return retime(motion, first, self.geometry, plant=self.plant, timestamping=stamped)
+        return retime(
+            motion, first, self.geometry, plant=self.plant, timestamping=stamped, robot=self.robot
+        )
 
     # --- the workspace table ---------------------------------------------------------------
 

@@ -66,6 +66,8 @@ class RobotModel:
 
     wheels: tuple[WheelModel, ...]
     plant: str = DEFAULT_PLANT
+    name: str = "nominal"
+    """What a review says it ran on: "nominal", a calibration's robot identity, a twin's seed."""
 
     def __post_init__(self) -> None:
         wheels = tuple(self.wheels)
@@ -106,7 +108,7 @@ class RobotModel:
 
 def nominal_robot(plant: str = DEFAULT_PLANT) -> RobotModel:
     """The review's robot when none is known: the default gain spread, nothing else."""
-    return RobotModel(tuple(WheelModel(gain=g) for g in DEFAULT_GAIN_SPREAD), plant)
+    return RobotModel(tuple(WheelModel(gain=g) for g in DEFAULT_GAIN_SPREAD), plant, "nominal")
 
 
 def random_robot(seed: int, plant: str = DEFAULT_PLANT) -> RobotModel:
@@ -121,4 +123,4 @@ def random_robot(seed: int, plant: str = DEFAULT_PLANT) -> RobotModel:
                    dead_band_pct=round(float(d), 3))
         for g, p, d in zip(gains, poles, dead, strict=True)
     )  # fmt: skip
-    return RobotModel(wheels, plant)
+    return RobotModel(wheels, plant, f"random robot {int(seed)}")

@@ -1,1 +1,1 @@
-"""System identification of the wheels (thesis chapter 6, section 7.3): experiment, estimates, fits."""
+"""System identification of the wheels (thesis 6.2, 7.3): experiment, estimates, fits."""

@@ -20,7 +20,7 @@ MAX_AMPLITUDE_UNITS = 5000
 
 
 def noise_units(seed: int, amplitude_units: int, samples: int) -> IntArray:
-    """The first `samples` noise values, integers in [−A, A] (0.01 % of duty), A = `amplitude_units`.
+    """The first `samples` noise values: integers in [−A, A], A = `amplitude_units` (0.01 %).
 
     Per sample: s ^= s << 13; s ^= s >> 17; s ^= s << 5 (32-bit), then
     n = ((s >> 8) · (2A + 1)) >> 24 − A, so n is uniform on [−A, A] to within 2⁻²⁴.

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import json
 from pathlib import Path
 from typing import Any
@@ -50,3 +51,10 @@ def six_numbers(values: tuple[str, ...], what: str) -> list[float]:
 
 def emit_json(data: dict[str, Any] | list[dict[str, Any]]) -> None:
     click.echo(json.dumps(data, allow_nan=False))
+
+
+def freeze_garbage() -> None:
+    """Exempt what the imports made from the cyclic garbage collector: its full passes over
+    them take ~60 ms, long enough to silence a 100 Hz telemetry stream or a 20 ms send beat."""
+    gc.collect()
+    gc.freeze()

@@ -13,9 +13,10 @@ from engine import IxiError, jacobian
 from studio.cli.common import CliError, emit_json, geometry_of
 from studio.cli.kinematics import fk, ik
 from studio.cli.review import review_command
-from studio.cli.robot import push_command, twin_command
+from studio.cli.robot import push_command
 from studio.cli.serve import serve
 from studio.cli.sound import sound
+from studio.cli.twin import twin_command
 from studio.cli.workspace import workspace
 
 

@@ -11,13 +11,14 @@ from typing import Any
 import click
 
 from engine import IxiError
-from engine.control import DEFAULT_PLANT, PLANTS
+from engine.control import DEFAULT_PLANT, PLANTS, RobotModel
 from engine.motion import Motion
 from engine.retime import Change, retime
 from engine.review import Review, review
 from engine.review_summary import ReviewSummary
-from studio.cli.common import emit_json, geometry_of
+from studio.cli.common import CliError, emit_json, geometry_of
 from studio.motion_file import load_motion, save_motion
+from studio.robot_file import RobotFileError, load_robot_file
 
 EXIT_NOT_APPROVED = 1
 """Some motion has an infeasible sample."""
@@ -54,6 +55,13 @@ EXIT_INVALID = 2
     help="Feed the simulated loops the chapter-8 time-stamped estimate instead of the raw "
     "encoder count (docs/control.md).",
 )
+@click.option(
+    "--calibration",
+    "calibration_path",
+    type=click.Path(dir_okay=False, exists=True, path_type=Path),
+    help="Simulate that robot's own wheels: a calibration from `ixi-studio identify` (or any "
+    "robot file, docs/identification.md); its plant model replaces --plant.",
+)
 @click.pass_context
 def review_command(
     ctx: click.Context,
@@ -63,9 +71,17 @@ def review_command(
     retime_out: Path | None,
     plant: str,
     timestamping: bool,
+    calibration_path: Path | None,
 ) -> None:
     """Review motion FILEs: exit 0 when all are approved, 1 when one is not, 2 on a bad file."""
     geometry = geometry_of(ctx)
+    robot = None
+    if calibration_path is not None:
+        try:
+            robot = load_robot_file(calibration_path).robot()
+        except RobotFileError as exc:
+            raise CliError(str(exc)) from None
+        plant = robot.plant
     results: list[_Reviewed | _Invalid] = []
     code = 0
     with click.progressbar(
@@ -78,7 +94,7 @@ def review_command(
                 results.append(_Invalid(path, str(exc)))
                 code = EXIT_INVALID
                 continue
-            result = review(motion, geometry, plant=plant, timestamping=timestamping)
+            result = review(motion, geometry, plant=plant, timestamping=timestamping, robot=robot)
             entry = _Reviewed(path, result.summary())
             if not result.approved:
                 code = max(code, EXIT_NOT_APPROVED)
@@ -87,7 +103,7 @@ def review_command(
 
                 entry.plot = plot_review(result, plot_dir)
             if retime_out is not None and result.warnings:
-                entry.retime = _retime(result, motion, retime_out, len(files), plant, ctx)
+                entry.retime = _retime(result, motion, retime_out, len(files), plant, ctx, robot)
             results.append(entry)
     if as_json:
         emit_json([item.to_json() for item in results])
@@ -98,10 +114,23 @@ def review_command(
 
 
 def _retime(
-    result: Review, motion: Motion, out: Path, count: int, plant: str, ctx: click.Context
+    result: Review,
+    motion: Motion,
+    out: Path,
+    count: int,
+    plant: str,
+    ctx: click.Context,
+    robot: RobotModel | None,
 ) -> _Retimed:
-    # The retimed rounds are reviewed with the same feedback as the first.
-    done = retime(motion, result, geometry_of(ctx), plant=plant, timestamping=result.timestamping)
+    # The retimed rounds are reviewed with the same feedback and wheels as the first.
+    done = retime(
+        motion,
+        result,
+        geometry_of(ctx),
+        plant=plant,
+        timestamping=result.timestamping,
+        robot=robot,
+    )
     target: Path | None = None
     if done.better:  # a retime that does not help is reported, not written
         target = out if count == 1 and out.suffix == ".json" else out / f"{motion.name}.json"

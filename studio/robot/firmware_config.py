@@ -6,12 +6,13 @@ Both firmwares share these: the Python reference (`studio.robot.firmware`) and t
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
-from engine.control import DEFAULT_PLANT, LoopStep
+from engine.control import DEFAULT_PLANT, LoopStep, RobotModel
 from studio.robot.messages import State
 
 FloatArray = npt.NDArray[np.float64]
@@ -39,10 +40,26 @@ class FirmwareConfig:
     """Feed back the chapter-8 time-stamped estimate instead of the raw count."""
     gain_spread: tuple[float, ...] | None = None
     """Per-wheel plant gains (None: `engine.control.DEFAULT_GAIN_SPREAD`)."""
+    pole_scale: tuple[float, ...] | None = None
+    """Per-wheel drive resonance factors of the twin's plant (None: the nominal plant's)."""
+    dead_band_pct: tuple[float, ...] | None = None
+    """Per-wheel dead bands of the twin's plant, duty % (None: none)."""
     watchdog_ticks: int = WATCHDOG_TICKS
     """Samples without a valid frame before the robot stops by itself. Only tests that are
     not about the watchdog lengthen it, so that a host starved by a loaded machine does not
     fail them; the robot's is 50 (100 ms)."""
+
+
+def with_robot(config: FirmwareConfig, robot: RobotModel) -> FirmwareConfig:
+    """`config` with the wheels of `robot` as the twin's plant (its gains, resonances, dead
+    bands and plant model); the firmware's own controller and feedforward stay nominal."""
+    return dataclasses.replace(
+        config,
+        plant=robot.plant,
+        gain_spread=robot.gains,
+        pole_scale=robot.pole_scales,
+        dead_band_pct=robot.dead_bands_pct,
+    )
 
 
 @dataclass(frozen=True)
