@@ -22,6 +22,7 @@ import numpy.typing as npt
 
 from engine import control, review_runs
 from engine import review_stages as stages
+from engine.control.robot_margins import robustness_warnings
 from engine.duty_noise import (
     NOISE_WARNING_PCT,
     duty_noise,
@@ -312,7 +313,7 @@ def review(
         worst_reason=in_words(runs),
         robot="nominal" if robot is None else robot.name,
     )
-    return _with_warnings(draft)
+    return _with_warnings(draft, () if robot is None else robustness_warnings(robot, rate_hz))
 
 
 ArrayT = TypeVar("ArrayT", bound=np.ndarray)
@@ -329,8 +330,8 @@ def _percentile(values: FloatArray, q: float) -> float:
     return float(np.percentile(finite, q)) if finite.size else math.nan
 
 
-def _with_warnings(r: Review) -> Review:
-    warnings = []
+def _with_warnings(r: Review, robot_warnings: tuple[str, ...]) -> Review:
+    warnings = list(robot_warnings)
     worst = int(np.argmax(r.saturation_fraction))
     if r.saturation_fraction[worst] > SATURATION_WARNING:
         warnings.append(

@@ -125,3 +125,23 @@ def test_bad_wheels_and_feedforwards_are_refused_by_name() -> None:
         FeedforwardModel((1.0, 0.0), (1.0, -2.0))
     with pytest.raises(ControlError, match="pole_scale"):
         LoopOptions(pole_scale=[1, 1, 1, 1, 1, 0])
+
+
+def test_a_robot_less_robust_than_the_thesis_asks_is_warned_of_in_its_reviews() -> None:
+    from engine.control.robot_margins import robot_margins, robustness_warnings
+    from engine.interpolation import Interpolation
+    from engine.motion import Motion
+    from engine.review import review
+
+    assert robustness_warnings(nominal_robot()) == ()
+    hot = RobotModel(
+        (WheelModel(gain=1.4, pole_scale=1.3), *nominal_robot().wheels[1:]), name="hot"
+    )
+    wheel0 = robot_margins(hot)[0]
+    assert wheel0.margins.gain_margin_db < 10.0
+    assert wheel0.shortfalls and all(s.startswith("wheel 0:") for s in wheel0.shortfalls)
+    still = Motion("still", np.array([0.0, 0.5]), np.zeros((2, 6)), (Interpolation("linear"),) * 2)
+    warned = review(still, robot=hot)
+    assert warned.robot == "hot"
+    assert set(wheel0.shortfalls) <= set(warned.warnings)
+    assert review(still).warnings == ()
