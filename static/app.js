@@ -99,8 +99,9 @@ function renderRobot(summary) {
   const state = summary ? summary.state : "none";
   const twin = summary && summary.twin_firmware ? ` (${FIRMWARES[summary.twin_firmware]})` : "";
   const warning = summary && summary.warning ? `; warning: ${summary.warning}` : "";
+  const calibration = summary && summary.calibration ? `; ${summary.calibration}` : "";
   $("robot-connection").textContent = !summary ? "no robot link"
-    : summary.connected ? `${summary.url}${twin}${warning}`
+    : summary.connected ? `${summary.url}${twin}${calibration}${warning}`
     : `disconnected${summary.error ? `: ${summary.error}` : ""}${warning}`;
   $("robot-state").textContent = state;
   $("robot-state").dataset.state = state;

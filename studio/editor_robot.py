@@ -115,6 +115,7 @@ def _state_of(status: RobotStatus) -> RobotState:
         activity=activity,
         motion="" if run is None else run.motion,
         message=status.error or (run.error if run is not None else None) or "",
+        calibration=status.calibration or "",
     )
 
 

@@ -44,6 +44,7 @@ def build_studio(
     robot: str | None = None,
     firmware: FirmwareKind = "c",
     fallback: bool = False,
+    calibrations: Path | None = None,
 ) -> Built:
     """The studio on the motion folder ``library``, reviewing against ``geometry`` (None: the
     default profile) with the ``plant`` model; its workspace table as ``table`` says; and, when
@@ -53,7 +54,8 @@ def build_studio(
     With ``robot`` "twin" and ``firmware`` "c", the C core's library is built (if need be) and
     loaded here first: where it cannot be, `CFirmwareError` says what failed and how to mend it,
     unless ``fallback``, which runs the Python reference instead and says why in `Built.warning`
-    and the robot's status."""
+    and the robot's status. ``calibrations``: the folder where the connected robot's
+    calibration is looked up (`studio.robot.calibration_choice`); None: reviews stay nominal."""
     warning = None
     if robot is not None:
         # Only when a robot is wanted: the link brings pyserial and the robot's process.
@@ -70,7 +72,10 @@ def build_studio(
     from studio.robot.twin import TwinConfig
 
     twin = TwinConfig(firmware_kind=firmware)
-    return Built(studio, RobotControl(studio, robot, twin_config=twin, warning=warning), warning)
+    control = RobotControl(
+        studio, robot, twin_config=twin, warning=warning, calibrations=calibrations
+    )
+    return Built(studio, control, warning)
 
 
 def _c_or_fallback(fallback: bool) -> tuple[FirmwareKind, str | None]:

@@ -17,6 +17,7 @@ from studio.cli.common import REFERENCE_HINT, CliError, geometry_of, library_opt
 from studio.robot.cfirmware import CFirmwareError
 from studio.robot.control import TWIN, RobotControl
 from studio.robot.twin import FIRMWARE_KINDS, FirmwareKind
+from studio.robot_file import default_calibrations
 from studio.service import Studio
 from studio.sites import SitePolicy
 from studio.wiring import Built, build_studio
@@ -111,6 +112,11 @@ def _loopback(host: str) -> bool:
               help="The embedded twin's firmware: the C core (firmware/, built on first use) or "
                    "the Python reference. Left out, and the C core cannot be built or loaded, "
                    "the twin runs the reference, with a warning.")  # fmt: skip
+@click.option("--calibrations", "calibrations_dir",
+              type=click.Path(file_okay=False, path_type=Path),
+              help="The robot calibrations folder: previews run on the connected robot's own "
+                   "calibration from there [default: the user's data folder, "
+                   "ixi-studio/calibrations].")  # fmt: skip
 @click.option("--open", "open_browser", is_flag=True, help="Open the landing page in a browser.")
 @click.pass_context
 def serve(
@@ -126,6 +132,7 @@ def serve(
     allow_hosts: tuple[str, ...],
     plant: str,
     firmware_kind: FirmwareKind,
+    calibrations_dir: Path | None,
     open_browser: bool,
 ) -> None:
     """Start the studio: the REST API and landing page, the 3D editor and the robot link.
@@ -141,7 +148,8 @@ def serve(
         )
     # The table loads from the cache, or builds in the background (~6 s).
     link = None if robot_url.lower() == "none" else robot_url
-    built = _built(ctx, library, plant, link, firmware_kind)
+    calibrations = calibrations_dir or default_calibrations()
+    built = _built(ctx, library, plant, link, firmware_kind, calibrations)
     studio, robot = built.studio, built.robot
     parts: list[Any] = [_Farewell()]
     editor = None
@@ -171,14 +179,20 @@ def serve(
 
 
 def _built(
-    ctx: click.Context, library: Path, plant: str, link: str | None, firmware: FirmwareKind
+    ctx: click.Context,
+    library: Path,
+    plant: str,
+    link: str | None,
+    firmware: FirmwareKind,
+    calibrations: Path,
 ) -> Built:
     """The studio `serve` runs. A C core asked for by ``--firmware c`` that cannot run is an
     error; the default falls back to the Python reference, warning loudly."""
     fallback = ctx.get_parameter_source("firmware_kind") is ParameterSource.DEFAULT
     try:
         built = build_studio(library, geometry_of(ctx), plant=plant, table="build", robot=link,
-                             firmware=firmware, fallback=fallback)  # fmt: skip
+                             firmware=firmware, fallback=fallback,
+                             calibrations=calibrations)  # fmt: skip
     except CFirmwareError as error:
         raise CliError(f"--firmware c: {error}; {REFERENCE_HINT}") from None
     if built.warning is not None:

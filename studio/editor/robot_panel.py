@@ -47,6 +47,9 @@ class RobotState:
     """The motion playing (or last played), by library name."""
     message: str = ""
     """The link's last word for people: an error, why it stopped."""
+    calibration: str = ""
+    """Which model the previews run on: the robot's calibration, or the nominal model and how
+    to identify the robot (`RobotStatus.calibration`); "" when not connected."""
 
 
 @dataclass(frozen=True)
@@ -228,6 +231,8 @@ class RobotPanel:
         lines = [f"**{state.connection.capitalize()}**{where} · {doing}"]
         if state.message:
             lines.append(state.message)
+        if connected and state.calibration:
+            lines.append(f"*{state.calibration[0].upper()}{state.calibration[1:]}*")
         self.status.content = "\n\n".join(lines)
         self.play.disabled = blocker is not None
         self.stop.disabled = not connected

@@ -26,10 +26,12 @@ import time
 from collections.abc import Callable
 from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
+from pathlib import Path
 from typing import Any
 
 from engine.geometry import Geometry
 from studio.listeners import Listeners
+from studio.robot.calibration_choice import CalibrationChoice
 from studio.robot.errors import (
     HandshakeError,
     LinkLostError,
@@ -94,12 +96,16 @@ class RobotControl:
         link_timeout_s: float = LINK_TIMEOUT_S,
         twin_config: TwinConfig | None = None,
         warning: str | None = None,
+        calibrations: Path | None = None,
     ) -> None:
         """``link_timeout_s``: no frame from the robot for this long and the link is lost. Only
         tests that are not about a lost link lengthen it, so that a host starved by a loaded
         machine (a software-rendering browser beside it) does not fail them. ``twin_config``:
         the embedded twin's (its firmware, watchdog, faults); None: the default twin (the C
-        core). ``warning``: what the status says the service settled for (`build_studio`'s)."""
+        core). ``warning``: what the status says the service settled for (`build_studio`'s).
+        ``calibrations``: the folder of robot calibrations (`studio.robot_file`); the studio's
+        reviews run on the connected robot's own calibration from there when it has one, on
+        the nominal model otherwise (None: no folder, always nominal)."""
         self.studio = studio
         self.initial_url = url
         self.link_timeout_s = link_timeout_s
@@ -115,6 +121,8 @@ class RobotControl:
         self._snapshot: Snapshot | None = None
         self._error: str | None = None
         self._subscribers: Listeners[TelemetrySample] = Listeners()
+        self.calibration = CalibrationChoice(studio, calibrations)
+        """Which calibration the studio's reviews run on: the connected robot's."""
 
     # --- the app's lifespan ----------------------------------------------------------------
 
@@ -211,7 +219,7 @@ class RobotControl:
         """Connection, state, the run in progress and the latest telemetry, typed."""
         with self._lock:
             snapshot, error = self._snapshot, self._error
-        return status_of(snapshot, error, time.monotonic(), self.warning)
+        return status_of(snapshot, error, time.monotonic(), self.warning, self.calibration.words())
 
     def summary(self) -> dict[str, Any]:
         """`status` as JSON values: what the API answers."""
@@ -330,6 +338,7 @@ class RobotControl:
                 current is None or snapshot.seq > current.seq
             ):
                 self._snapshot = snapshot
+        self.calibration.robot_connected(snapshot.firmware if snapshot.connected else None)
 
     def _read(self, child: _Child) -> None:
         """The reader thread: keep each snapshot, hand its telemetry frame to subscribers."""

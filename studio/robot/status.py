@@ -46,6 +46,9 @@ class RobotStatus:
     warning: str | None = None
     """What the service settled for that was not asked (the twin on the Python reference
     because the C core cannot run here); None otherwise."""
+    calibration: str | None = None
+    """While connected, which model the previews use: the robot's calibration, or the nominal
+    model with how to identify the robot; None when not connected."""
 
     @property
     def playing(self) -> str | None:
@@ -70,6 +73,7 @@ class RobotStatus:
             "twin_firmware": self.twin_firmware,
             "state": state,
             "warning": self.warning,
+            "calibration": self.calibration,
             "error": self.error,
             "motion": self.playing,
             "run": None if self.run is None else _run_json(self.run),
@@ -81,7 +85,11 @@ class RobotStatus:
 
 
 def status_of(
-    snapshot: Snapshot | None, error: str | None, now: float, warning: str | None = None
+    snapshot: Snapshot | None,
+    error: str | None,
+    now: float,
+    warning: str | None = None,
+    calibration: str | None = None,
 ) -> RobotStatus:
     """The status a robot process's latest ``snapshot`` gives at ``now`` (`time.monotonic`);
     ``error``: this side's last connection error; ``warning``: the service's
@@ -102,6 +110,7 @@ def status_of(
         sample=sample,
         twin_firmware=snapshot.twin_firmware if snapshot.connected else None,
         warning=warning,
+        calibration=calibration if snapshot.connected else None,
     )
 
 
