@@ -214,8 +214,7 @@ def retime(
     the motion would pass 600 s. Of the timings tried the best is the attempt: better than the
     original first, then the fewest warnings, the smallest share of troubled samples, the
     shortest. It is recommended (`Retime.motion`) only if it is better. ``first`` is
-    ``motion``'s review if known; ``plant``, ``timestamping`` and ``robot`` are the review's
-    (`review`).
+    ``motion``'s review if known; ``plant``, ``timestamping``, ``robot``: the review's.
     """
     groups = phrases(motion, rhythm)
     geometry = geometry or Geometry.default()

@@ -256,17 +256,8 @@ def review(
     t, poses, result = feasibility(motion, geometry, rate_hz, parts)
     assert result.angles is not None
     references = stages.held(result.angles)
-    if robot is None:
-        options = control.LoopOptions(
-            plant=plant,
-            feedforward=True,
-            timestamping=timestamping,
-            rate_hz=rate_hz,
-            dead_band_pct=dead_band_pct,
-        )
-    else:
-        options = robot.loop_options(feedforward=True, timestamping=timestamping, rate_hz=rate_hz)
-        plant = robot.plant
+    options = _loop_options(plant, timestamping, rate_hz, dead_band_pct, robot)
+    plant = options.plant
     simulation = control.simulate(references, options)
     simulated = stages.simulated_poses(geometry, simulation.angles, poses, result.feasible, parts)
     lost = stages.assembly_lost(geometry, simulated, simulation.angles, result.feasible, parts)
@@ -314,6 +305,25 @@ def review(
         robot="nominal" if robot is None else robot.name,
     )
     return _with_warnings(draft, () if robot is None else robustness_warnings(robot, rate_hz))
+
+
+def _loop_options(
+    plant: str,
+    timestamping: bool,
+    rate_hz: float,
+    dead_band_pct: float,
+    robot: control.RobotModel | None,
+) -> control.LoopOptions:
+    """The review's loop: on ``plant`` with ``dead_band_pct``, or on ``robot``'s own wheels."""
+    if robot is not None:
+        return robot.loop_options(feedforward=True, timestamping=timestamping, rate_hz=rate_hz)
+    return control.LoopOptions(
+        plant=plant,
+        feedforward=True,
+        timestamping=timestamping,
+        rate_hz=rate_hz,
+        dead_band_pct=dead_band_pct,
+    )
 
 
 ArrayT = TypeVar("ArrayT", bound=np.ndarray)

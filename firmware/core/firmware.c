@@ -147,7 +147,7 @@ static void begin(ixi_firmware *fw, uint16_t run_id, uint32_t total)
         ack(fw, IXI_BEGIN); /* resent because its ACK was lost: the run goes on as it is */
         return;
     }
-    if (fw->state == IXI_RUNNING || fw->state == IXI_STOPPING) {
+    if (fw->state == IXI_RUNNING || fw->state == IXI_STOPPING || fw->state == IXI_IDENTIFYING) {
         nak(fw, IXI_BEGIN, IXI_E_BAD_STATE);
         return;
     }
@@ -239,6 +239,37 @@ static void start(ixi_firmware *fw, uint16_t run_id)
     ack(fw, IXI_START);
 }
 
+static void identify(ixi_firmware *fw, const ixi_identify_request *r)
+{
+    if (r->run_id == fw->run.run_id &&
+        (fw->state == IXI_IDENTIFYING || fw->state == IXI_IDLE || fw->state == IXI_HOLDING ||
+         fw->state == IXI_ESTOPPED)) {
+        /* Resent because its ACK was lost: the experiment goes on, or, ended, is not run
+         * again (nor an e-stop cleared) by a late copy. */
+        ack(fw, IXI_IDENTIFY);
+        return;
+    }
+    if (fw->state != IXI_IDLE && fw->state != IXI_HOLDING && fw->state != IXI_ESTOPPED) {
+        nak(fw, IXI_IDENTIFY, IXI_E_BAD_STATE);
+        return;
+    }
+    if (!ixi_identify_valid(r)) {
+        nak(fw, IXI_IDENTIFY, IXI_E_PARAMETER);
+        return;
+    }
+    /* From the next sample on; the drive on again after an e-stop (the experiment's duties
+     * do not use the loops, which restart when it ends). */
+    fw->drive.enabled = 1;
+    memset(&fw->run, 0, sizeof fw->run);
+    fw->run.run_id = r->run_id;
+    fw->run.executed_seq = IXI_NO_SEQUENCE;
+    ixi_queue_clear(&fw->queue);
+    ixi_identify_start(&fw->ident, r);
+    fw->state = IXI_IDENTIFYING;
+    fw->error = IXI_E_NONE;
+    ack(fw, IXI_IDENTIFY);
+}
+
 static void stop(ixi_firmware *fw)
 {
     if (fw->state == IXI_RUNNING) {
@@ -246,6 +277,10 @@ static void stop(ixi_firmware *fw)
     } else if (fw->state == IXI_LOADING) {
         ixi_queue_clear(&fw->queue);
         fw->state = IXI_IDLE;
+    } else if (fw->state == IXI_IDENTIFYING) {
+        /* The experiment ends early: the loops hold where the wheels are at the next sample. */
+        fw->state = IXI_IDLE;
+        fw->restart_pending = 1;
     }
     ack(fw, IXI_STOP);
 }
@@ -296,6 +331,9 @@ static void handle(ixi_firmware *fw, ixi_decoded decoded, const ixi_message *m)
         break;
     case IXI_ESTOP:
         estop(fw);
+        break;
+    case IXI_IDENTIFY:
+        identify(fw, &m->body.identify);
         break;
     default:
         /* Robot-to-host messages have no business arriving here. */

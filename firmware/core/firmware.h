@@ -1,7 +1,8 @@
 /*
  * The robot's side of docs/protocol.md, one 2 ms sample at a time: frames in, answers out,
  * the states, the setpoint queue and its sequence numbers, the watchdog, the stop ramp and
- * the e-stop, telemetry, and the six wheel loops (control.h).
+ * the e-stop, telemetry, the six wheel loops (control.h) and the identification experiment
+ * (identify.h).
  *
  * No clock and no UART here: a board (hal.h, service.c) feeds received bytes with
  * ixi_fw_receive, runs ixi_fw_tick every 2 ms with the encoders, applies `drive`, and sends
@@ -17,6 +18,7 @@
 
 #include "control.h"
 #include "hal.h"
+#include "identify.h"
 #include "protocol.h"
 #include "queue.h"
 
@@ -79,7 +81,8 @@ typedef struct ixi_firmware {
     uint8_t error;
     uint16_t crc_errors;
     uint32_t drive_offs; /* times the drive went off (e-stops): the twin's plant clamps */
-    uint8_t restart_pending; /* BEGIN after an e-stop: restart the loops at the next sample */
+    uint8_t restart_pending; /* BEGIN after an e-stop, the end of an experiment: restart the
+                              * loops at the next sample */
     uint32_t tx_dropped; /* frames that did not fit the send buffer */
     ixi_run run;
     uint32_t last_frame_tick;
@@ -90,6 +93,7 @@ typedef struct ixi_firmware {
     int32_t counts[IXI_WHEELS];    /* the encoders at the latest sample */
     ixi_loop loop;
     ixi_loop_output loop_out;
+    ixi_identify ident; /* the experiment while IDENTIFYING */
     ixi_drive drive;
     ixi_tick_record last;
     ixi_decoder decoder;

@@ -74,6 +74,8 @@ int ixi_body_length(uint8_t type, unsigned count)
     case IXI_ESTOP:
     case IXI_HEARTBEAT:
         return 0;
+    case IXI_IDENTIFY:
+        return 16;
     case IXI_INFO:
         return 62;
     case IXI_ACK:
@@ -82,6 +84,8 @@ int ixi_body_length(uint8_t type, unsigned count)
         return 10;
     case IXI_TELEMETRY:
         return 60;
+    case IXI_IDENT_DATA:
+        return 6 + 26 * IXI_IDENT_BATCH;
     default:
         return -1;
     }
@@ -103,6 +107,30 @@ static void pack_telemetry(const ixi_telemetry *t, uint8_t *body)
     put_six(body + 24, t->measured);
     put_six(body + 36, t->reference);
     put_six(body + 48, t->duty);
+}
+
+static void pack_identify(const ixi_identify_request *r, uint8_t *body)
+{
+    put_u16(body, r->run_id);
+    body[2] = r->wheel;
+    body[3] = r->flags;
+    put_u16(body + 4, r->kp_units);
+    put_u16(body + 6, r->amplitude_units);
+    put_u32(body + 8, r->samples);
+    put_u32(body + 12, r->seed);
+}
+
+static void pack_ident_data(const ixi_ident_data *d, uint8_t *body)
+{
+    int i;
+    put_u16(body, d->run_id);
+    put_u32(body + 2, d->first_sample);
+    for (i = 0; i < IXI_IDENT_BATCH; ++i) {
+        uint8_t *at = body + 6 + 26 * i;
+        put_i16(at, d->noise[i]);
+        put_six(at + 2, d->error[i]);
+        put_six(at + 14, d->duty[i]);
+    }
 }
 
 static void pack_info(const ixi_info *info, uint8_t *body)
@@ -158,6 +186,12 @@ static size_t pack_body(const ixi_message *m, uint8_t *body)
         break;
     case IXI_TELEMETRY:
         pack_telemetry(&m->body.telemetry, body);
+        break;
+    case IXI_IDENTIFY:
+        pack_identify(&m->body.identify, body);
+        break;
+    case IXI_IDENT_DATA:
+        pack_ident_data(&m->body.ident_data, body);
         break;
     default: /* STOP, ESTOP, HEARTBEAT: no body */
         break;
@@ -224,6 +258,30 @@ static void unpack_telemetry(const uint8_t *body, ixi_telemetry *t)
     get_six(body + 48, t->duty);
 }
 
+static void unpack_identify(const uint8_t *body, ixi_identify_request *r)
+{
+    r->run_id = get_u16(body);
+    r->wheel = body[2];
+    r->flags = body[3];
+    r->kp_units = get_u16(body + 4);
+    r->amplitude_units = get_u16(body + 6);
+    r->samples = get_u32(body + 8);
+    r->seed = get_u32(body + 12);
+}
+
+static void unpack_ident_data(const uint8_t *body, ixi_ident_data *d)
+{
+    int i;
+    d->run_id = get_u16(body);
+    d->first_sample = get_u32(body + 2);
+    for (i = 0; i < IXI_IDENT_BATCH; ++i) {
+        const uint8_t *at = body + 6 + 26 * i;
+        d->noise[i] = get_i16(at);
+        get_six(at + 2, d->error[i]);
+        get_six(at + 14, d->duty[i]);
+    }
+}
+
 /* The message of a body whose length the caller has checked against its type's layout. */
 static void unpack_body(uint8_t type, const uint8_t *body, ixi_message *m)
 {
@@ -266,6 +324,12 @@ static void unpack_body(uint8_t type, const uint8_t *body, ixi_message *m)
         break;
     case IXI_TELEMETRY:
         unpack_telemetry(body, &m->body.telemetry);
+        break;
+    case IXI_IDENTIFY:
+        unpack_identify(body, &m->body.identify);
+        break;
+    case IXI_IDENT_DATA:
+        unpack_ident_data(body, &m->body.ident_data);
         break;
     default:
         break;

@@ -12,19 +12,23 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#define IXI_PROTOCOL_VERSION 1u
+/* Version 2: the identification experiment (IDENTIFY, IDENT_DATA, IDENTIFYING, PARAMETER). */
+#define IXI_PROTOCOL_VERSION 2u
 #define IXI_RATE_HZ 500u
 #define IXI_TELEMETRY_DIVIDER 5u
 #define IXI_SETPOINT_UNIT_URAD 50u
 #define IXI_WHEELS 6
 #define IXI_MAX_BATCH 16
+/* Samples an IDENT_DATA frame carries. */
+#define IXI_IDENT_BATCH 5
 /* The longest payload (version, type, body, CRC): a SETPOINTS frame of 16 setpoints. */
 #define IXI_MAX_PAYLOAD (2 + 7 + 12 * IXI_MAX_BATCH + 2)
 /* What the decoder buffers between two delimiters; a longer run is dropped as it arrives.
  * The same bound as studio.robot.protocol.MAX_ENCODED_BYTES: payload + 1 + ceil(payload/254). */
 #define IXI_MAX_ENCODED (IXI_MAX_PAYLOAD + 2)
-/* The longest frame this side sends (INFO, 62 bytes of body), COBS-encoded with its delimiter. */
-#define IXI_MAX_TX_FRAME (62 + 4 + 1 + 1)
+/* The longest frame this side sends (IDENT_DATA, 136 bytes of body), COBS-encoded with its
+ * delimiter. */
+#define IXI_MAX_TX_FRAME (6 + 26 * IXI_IDENT_BATCH + 4 + 1 + 1)
 #define IXI_FIRMWARE_ID_BYTES 16
 #define IXI_FINGERPRINT_BYTES 32
 #define IXI_NO_SEQUENCE 0xFFFFFFFFu
@@ -38,10 +42,12 @@ enum ixi_type {
     IXI_STOP = 0x05,
     IXI_ESTOP = 0x06,
     IXI_HEARTBEAT = 0x07,
+    IXI_IDENTIFY = 0x08,
     IXI_INFO = 0x41,
     IXI_ACK = 0x42,
     IXI_NAK = 0x43,
-    IXI_TELEMETRY = 0x44
+    IXI_TELEMETRY = 0x44,
+    IXI_IDENT_DATA = 0x45
 };
 
 /* Why a frame was refused (NAK) or what stopped a run (telemetry). */
@@ -58,7 +64,9 @@ enum ixi_error {
     IXI_E_ESTOP = 9,
     IXI_E_RUN_ID = 10,
     /* A run longer than IXI_MAX_ENCODED without a delimiter; answered as CRC on the wire. */
-    IXI_E_OVERSIZE = 11
+    IXI_E_OVERSIZE = 11,
+    /* A command's parameter outside its range (IDENTIFY). */
+    IXI_E_PARAMETER = 12
 };
 
 enum ixi_state {
@@ -67,7 +75,8 @@ enum ixi_state {
     IXI_RUNNING = 2,
     IXI_STOPPING = 3,
     IXI_HOLDING = 4,
-    IXI_ESTOPPED = 5
+    IXI_ESTOPPED = 5,
+    IXI_IDENTIFYING = 6
 };
 
 typedef struct ixi_info {
@@ -114,6 +123,26 @@ typedef struct ixi_telemetry {
     int16_t duty[IXI_WHEELS];
 } ixi_telemetry;
 
+/* IDENTIFY: the identification experiment's parameters (docs/protocol.md, "IDENTIFY"). */
+typedef struct ixi_identify_request {
+    uint16_t run_id;
+    uint8_t wheel;            /* the wheel the noise is injected on, 0-5 */
+    uint8_t flags;            /* 0 */
+    uint16_t kp_units;        /* the proportional gain, 0.01 %/rad */
+    uint16_t amplitude_units; /* the noise's amplitude A, 0.01 % of duty */
+    uint32_t samples;         /* M, a multiple of 5 in [5, 2^24] */
+    uint32_t seed;            /* the xorshift32 seed, non-zero */
+} ixi_identify_request;
+
+/* IDENT_DATA: five samples of an experiment, each n, e of the six wheels, u of the six. */
+typedef struct ixi_ident_data {
+    uint16_t run_id;
+    uint32_t first_sample;
+    int16_t noise[IXI_IDENT_BATCH];               /* 0.01 % of duty */
+    int16_t error[IXI_IDENT_BATCH][IXI_WHEELS];   /* 50 urad */
+    int16_t duty[IXI_IDENT_BATCH][IXI_WHEELS];    /* 0.01 % of duty */
+} ixi_ident_data;
+
 /* Any message of the protocol: `type` says which member of `body` holds it. */
 typedef struct ixi_message {
     uint8_t type;
@@ -129,6 +158,8 @@ typedef struct ixi_message {
         uint16_t run_id;                     /* START */
         ixi_answer answer;                   /* ACK, NAK */
         ixi_telemetry telemetry;             /* TELEMETRY */
+        ixi_identify_request identify;       /* IDENTIFY */
+        ixi_ident_data ident_data;           /* IDENT_DATA */
     } body;
 } ixi_message;
 

@@ -1,6 +1,7 @@
 /*
  * The control sample (firmware.h, ixi_fw_tick): the watchdog, one setpoint executed, the stop
- * ramp, the e-stop's clamp, the wheel loops and telemetry every 5th sample.
+ * ramp, the e-stop's clamp, the wheel loops or the identification experiment, and telemetry
+ * every 5th sample.
  * Python reference: studio/robot/firmware.py, Firmware.step, _begin_ramp and _telemetry.
  */
 #include "coefficients.h"
@@ -153,11 +154,15 @@ static void telemetry(ixi_firmware *fw)
 
 static void watchdog(ixi_firmware *fw)
 {
-    if ((fw->state == IXI_LOADING || fw->state == IXI_RUNNING) &&
+    if ((fw->state == IXI_LOADING || fw->state == IXI_RUNNING || fw->state == IXI_IDENTIFYING) &&
         fw->tick - fw->last_frame_tick >= fw->config.watchdog_ticks) {
         if (fw->state == IXI_RUNNING) {
             ixi_fw_begin_ramp(fw, IXI_HOLDING, IXI_E_WATCHDOG);
         } else {
+            if (fw->state == IXI_IDENTIFYING) {
+                /* The reference was 0, no speed to ramp from: hold where the wheels are. */
+                ixi_fw_restart_loop(fw);
+            }
             ixi_queue_clear(&fw->queue);
             fw->state = IXI_HOLDING;
             fw->error = IXI_E_WATCHDOG;
@@ -176,6 +181,25 @@ static void clamped(ixi_firmware *fw)
         fw->loop_out.offset_q26[w] = 0;
     }
     fw->loop_out.saturated = 0;
+}
+
+static void identify_sample(ixi_firmware *fw)
+{
+    ixi_message m;
+    int w;
+    for (w = 0; w < IXI_WHEELS; ++w) {
+        fw->reference[w] = 0;
+    }
+    if (ixi_identify_step(&fw->ident, fw->counts, &fw->loop_out, &m.body.ident_data)) {
+        m.type = IXI_IDENT_DATA;
+        m.version = (uint8_t)IXI_PROTOCOL_VERSION;
+        ixi_fw_send(fw, &m);
+    }
+    if (fw->ident.k == fw->ident.samples) {
+        /* Done: the loops hold where the wheels are, from the next sample (its counts). */
+        fw->state = IXI_IDLE;
+        fw->restart_pending = 1;
+    }
 }
 
 void ixi_fw_tick(ixi_firmware *fw, const ixi_encoders *encoders)
@@ -206,6 +230,8 @@ void ixi_fw_tick(ixi_firmware *fw, const ixi_encoders *encoders)
     fw->last.run_id = fw->run.run_id;
     if (fw->state == IXI_ESTOPPED) {
         clamped(fw);
+    } else if (fw->state == IXI_IDENTIFYING) {
+        identify_sample(fw);
     } else {
         ixi_loop_step(&fw->loop, encoders, fw->reference, fw->previous, &fw->loop_out);
     }

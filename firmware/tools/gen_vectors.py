@@ -54,13 +54,14 @@ from studio.robot.messages import (  # noqa: E402
     Begin,
     EStop,
     Hello,
+    Identify,
     Info,
     Message,
     Setpoints,
     Start,
     Stop,
 )
-from studio.robot.protocol import encode, payload_of, to_units  # noqa: E402
+from studio.robot.protocol import PROTOCOL_VERSION, encode, payload_of, to_units  # noqa: E402
 from tests.firmware.conformance import Scenario, ramp_units  # noqa: E402
 from tests.firmware.harness import Pair, settings_of  # noqa: E402
 
@@ -243,7 +244,8 @@ def protocol(s: Scenario) -> None:
     s.send(b"\x03\x07\xff\x00", "unknown type")
     s.send(bytes(range(1, 250)) + bytes(range(1, 100)) + b"\0", "past the 205-byte bound")
     s.send(b"\x05" * 205 + b"\0", "205 bytes: decoded, refused")
-    s.send(bytes(cobs.encode(payload_of(Begin(3, 100), version=2))) + b"\0", "version 2")
+    s.send(bytes(cobs.encode(payload_of(Begin(3, 100), version=PROTOCOL_VERSION + 1))) + b"\0",
+           "another version")  # fmt: skip
     s.run(1)
     s.send(good[:3], "a frame split")
     s.run(1)
@@ -300,6 +302,40 @@ def estop_watchdog(s: Scenario) -> None:
     s.run(110)
 
 
+def identify(s: Scenario) -> None:
+    """IDENTIFY: its refusals, an experiment to its end (the loops hold there; a late resend
+    does not run it again), one that saturates stopped early, one e-stopped (a late resend does
+    not clear it), one from the e-stop that the watchdog ends."""
+    s.heartbeat_every = 20
+    s.run(2)
+    s.send(Identify(5, 6, 0, 1500, 1000, 40, 1))  # wheel 6: PARAMETER
+    s.send(Identify(5, 0, 1, 1500, 1000, 40, 1))  # flags: PARAMETER
+    s.send(Identify(5, 0, 0, 0, 1000, 40, 1))  # kp 0: PARAMETER
+    s.send(Identify(5, 0, 0, 1500, 5001, 40, 1))  # past 50 %: PARAMETER
+    s.send(Identify(5, 0, 0, 1500, 1000, 42, 1))  # not a multiple of 5: PARAMETER
+    s.send(Identify(5, 0, 0, 1500, 1000, 40, 0))  # seed 0: PARAMETER
+    s.send(Identify(5, 2, 0, 1500, 1000, 40, 77))
+    s.send(Identify(5, 2, 0, 1500, 1000, 40, 77))  # resent: only acknowledged
+    s.send(Identify(6, 2, 0, 1500, 1000, 40, 77))  # another, while identifying: BAD_STATE
+    s.send(Begin(9, 10))  # BAD_STATE
+    s.run(45)
+    s.send(Identify(5, 2, 0, 1500, 1000, 40, 77))  # a late resend: only acknowledged
+    s.run(2)
+    s.send(Identify(7, 3, 0, 65535, 5000, 1000, 0xFFFF_FFFF))  # saturates
+    s.run(12)
+    s.send(Stop())
+    s.run(6)
+    s.send(Identify(8, 4, 0, 1500, 2500, 100, 12345))
+    s.run(9)
+    s.send(EStop())
+    s.run(2)
+    s.send(Identify(8, 4, 0, 1500, 2500, 100, 12345))  # a late resend: still e-stopped
+    s.run(2)
+    s.send(Identify(9, 5, 0, 800, 3000, 1000, 4242))  # from the e-stop
+    s.heartbeat_every = 0  # the host goes quiet: HOLDING after 100 ms
+    s.run(60)
+
+
 @dataclass(frozen=True)
 class Vector:
     name: str
@@ -312,6 +348,7 @@ VECTOR_SET = (
     Vector("run_timestamping", FirmwareConfig(timestamping=True), run_timestamping),
     Vector("run_identified", FirmwareConfig(plant="identified"), run_identified),
     Vector("estop_watchdog", FirmwareConfig(timestamping=True), estop_watchdog),
+    Vector("identify", FirmwareConfig(timestamping=True), identify),
 )
 
 

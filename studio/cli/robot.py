@@ -83,7 +83,7 @@ def push_command(
         raise CliError(f"{file}: {error.strerror or error}") from None
     motion_review = review(motion, geometry)
     freeze_garbage()
-    link = RobotLink(_resolved(url), geometry, link_timeout_s=link_timeout_s)
+    link = RobotLink(resolved_port(url), geometry, link_timeout_s=link_timeout_s)
     try:
         if not motion_review.approved:
             raise RefusedError(
@@ -123,7 +123,7 @@ def push_command(
     ctx.exit(0 if result.outcome == Outcome.COMPLETED else EXIT_NOT_COMPLETED)
 
 
-def _resolved(url: str) -> str:
+def resolved_port(url: str) -> str:
     """``auto`` → the one serial port of this machine."""
     if url != "auto":
         return url

@@ -2,6 +2,7 @@
 
 from studio.robot.errors import (
     HandshakeError,
+    IdentifyError,
     LinkLostError,
     NoRobotError,
     ProtocolError,
@@ -19,6 +20,7 @@ from studio.robot.twin import Twin, TwinConfig
 
 __all__ = [
     "HandshakeError",
+    "IdentifyError",
     "LinkLostError",
     "NoRobotError",
     "Outcome",

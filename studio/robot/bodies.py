@@ -7,11 +7,14 @@ import struct
 from studio.robot.errors import ProtocolError
 from studio.robot.messages import (
     FIRMWARE_ID_BYTES,
+    IDENT_BATCH,
     Ack,
     Begin,
     EStop,
     Heartbeat,
     Hello,
+    IdentData,
+    Identify,
     Info,
     Message,
     Nak,
@@ -61,6 +64,18 @@ def pack_body(message: Message) -> bytes:
                 return Start.LAYOUT.pack(run_id)
             case Stop() | EStop() | Heartbeat():
                 return b""
+            case Identify():
+                return Identify.LAYOUT.pack(
+                    message.run_id,
+                    message.wheel,
+                    message.flags,
+                    message.kp_units,
+                    message.amplitude_units,
+                    message.samples,
+                    message.seed,
+                )
+            case IdentData():
+                return _ident_data_body(message)
             case Ack():
                 return Ack.LAYOUT.pack(
                     message.acked_type, message.run_id, message.next_seq, message.buffer_level
@@ -95,6 +110,22 @@ def pack_body(message: Message) -> bytes:
     raise ProtocolError(f"{message!r} is not a protocol message")
 
 
+def _ident_data_body(message: IdentData) -> bytes:
+    """IDENT_DATA's header, then per sample n, e of the six wheels, u of the six wheels."""
+    noise, error, duty = message.noise, message.error, message.duty
+    if (len(noise), len(error), len(duty)) != (IDENT_BATCH, 6 * IDENT_BATCH, 6 * IDENT_BATCH):
+        raise ProtocolError(
+            f"IDENT_DATA: {len(noise)} noise, {len(error)} error and {len(duty)} duty values "
+            f"given, a frame carries {IDENT_BATCH}, 6 × {IDENT_BATCH} and 6 × {IDENT_BATCH}"
+        )
+    values: list[int] = []
+    for i in range(IDENT_BATCH):
+        values += [noise[i], *error[6 * i : 6 * i + 6], *duty[6 * i : 6 * i + 6]]
+    return IdentData.LAYOUT.pack(message.run_id, message.first_sample) + IdentData.SAMPLES.pack(
+        *values
+    )
+
+
 def _firmware_bytes(text: str) -> bytes:
     data = text.encode("ascii", errors="replace")
     if len(data) > FIRMWARE_ID_BYTES:
@@ -116,13 +147,25 @@ def _fingerprint_bytes(text: str) -> bytes:
 
 def unpack_body(cls: type[Message], body: bytes) -> Message:
     """The message of class ``cls`` that ``body`` carries; the caller has checked that the
-    body's length fits the class's layout (and, for SETPOINTS, its count)."""
+    body's length fits the class's layout (and, for SETPOINTS, its count; for IDENT_DATA, its
+    samples)."""
     fixed = cls.LAYOUT.size
     fields = cls.LAYOUT.unpack(body[:fixed])
     if cls is Setpoints:
         run_id, first, count = fields
         values = struct.unpack(f"<{6 * count}h", body[fixed:])
         return Setpoints(run_id=run_id, first_seq=first, values=values)
+    if cls is IdentData:
+        run_id, first = fields
+        values = IdentData.SAMPLES.unpack(body[fixed:])
+        rows = [values[13 * i : 13 * i + 13] for i in range(IDENT_BATCH)]
+        return IdentData(
+            run_id=run_id,
+            first_sample=first,
+            noise=tuple(row[0] for row in rows),
+            error=tuple(v for row in rows for v in row[1:7]),
+            duty=tuple(v for row in rows for v in row[7:13]),
+        )
     if cls is Info:
         nonce, proto, capacity, rate, divider, unit, firmware, fingerprint = fields
         return Info(

@@ -35,3 +35,8 @@ class LinkLostError(RobotError):
 
 class RobotFaultError(RobotError):
     """The robot refused a frame or stopped a run by itself (watchdog, e-stop, bad setpoint)."""
+
+
+class IdentifyError(RobotFaultError):
+    """An identification experiment did not complete: stopped, e-stopped, refused, stopped by
+    the robot itself, a frame of its data lost, or its data not what the seed gives."""

@@ -2,14 +2,14 @@
 
 This is what the MBED's firmware does, without its clock or its UART: `Twin` feeds it the frames
 it receives and calls `tick` 500 times a second. It runs the wheel loops with
-`engine.control.WheelLoop`, the same plant models the review simulates. docs/protocol.md
-("The robot's side") describes the states, the queue, the watchdog and the stops.
+`engine.control.WheelLoop`, the same plant models the review simulates, and the identification
+experiment with `studio.robot.firmware_identify`. docs/protocol.md ("The robot's side")
+describes the states, the queue, the watchdog and the stops.
 """
 
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
@@ -23,9 +23,9 @@ from studio.robot.firmware_config import (
     FirmwareConfig,
     TickRecord,
 )
+from studio.robot.firmware_identify import Identification, experiment_plant, parameters_valid
+from studio.robot.firmware_report import Run, telemetry_of
 from studio.robot.messages import (
-    DUTY_UNIT_PCT,
-    NO_SEQUENCE,
     SETPOINT_UNIT_RAD,
     Ack,
     Begin,
@@ -33,6 +33,8 @@ from studio.robot.messages import (
     EStop,
     Heartbeat,
     Hello,
+    IdentData,
+    Identify,
     Info,
     Message,
     MessageType,
@@ -44,22 +46,11 @@ from studio.robot.messages import (
     Telemetry,
 )
 from studio.robot.protocol import CONTROL_RATE_HZ, PROTOCOL_VERSION, TELEMETRY_DIVIDER, Received
+from studio.robot.stop_ramp import stop_ramp
 
 __all__ = ["STOP_TICKS", "WATCHDOG_TICKS", "Firmware", "FirmwareConfig", "TickRecord"]
 
 FloatArray = npt.NDArray[np.float64]
-
-
-@dataclass
-class _Run:
-    """The current run's queue and counters (mutable: the firmware's RAM)."""
-
-    run_id: int
-    total: int
-    next_seq: int = 0
-    executed_seq: int = NO_SEQUENCE
-    underruns: int = 0
-    starved: bool = False
 
 
 class Firmware:
@@ -93,14 +84,16 @@ class Firmware:
         self.state = State.IDLE
         self.error = ErrorCode.NONE
         self.crc_errors = 0
-        self._run = _Run(run_id=0, total=0)
+        self._run = Run(run_id=0, total=0)
         self._queue: deque[tuple[int, tuple[int, ...], FloatArray]] = deque()
         self._last_frame_tick = 0
         self._ramp: FloatArray | None = None
         self._ramp_index = 0
         self._after_ramp = (State.IDLE, ErrorCode.NONE)
         self._clamped: FloatArray | None = None
+        self._identification: Identification | None = None
         self._last: TickRecord | None = None
+        self._data: IdentData | None = None
 
     # --- frames -----------------------------------------------------------------------------
 
@@ -131,6 +124,8 @@ class Firmware:
             case EStop():
                 self._estop()
                 return [self._ack(MessageType.ESTOP)]
+            case Identify():
+                return [self._identify(message)]
         # Robot-to-host messages have no business arriving here.
         return [self._nak(int(message.TYPE), ErrorCode.MALFORMED)]
 
@@ -151,13 +146,13 @@ class Firmware:
         if self.state in (State.LOADING, State.RUNNING) and message.run_id == run.run_id:
             # A BEGIN resent because its ACK was lost: the run goes on as it is.
             return self._ack(MessageType.BEGIN)
-        if self.state in (State.RUNNING, State.STOPPING):
+        if self.state in (State.RUNNING, State.STOPPING, State.IDENTIFYING):
             return self._nak(int(MessageType.BEGIN), ErrorCode.BAD_STATE)
         if self.state == State.ESTOPPED and self._clamped is not None:
             # Power the drive again, at rest where the wheels were clamped.
             self._restart_loop(self._clamped)
             self._clamped = None
-        self._run = _Run(run_id=message.run_id, total=message.total_setpoints)
+        self._run = Run(run_id=message.run_id, total=message.total_setpoints)
         self._queue.clear()
         self.state = State.LOADING
         self.error = ErrorCode.NONE
@@ -199,17 +194,48 @@ class Firmware:
             return self._nak(kind, ErrorCode.BAD_STATE)
         return self._ack(MessageType.START)
 
+    def _identify(self, message: Identify) -> Ack | Nak:
+        kind = int(MessageType.IDENTIFY)
+        resend = message.run_id == self._run.run_id
+        if resend and self.state in (State.IDENTIFYING, State.IDLE, State.HOLDING, State.ESTOPPED):
+            # Resent because its ACK was lost: the experiment goes on, or, ended, is not run
+            # again (nor an e-stop cleared) by a late copy.
+            return self._ack(MessageType.IDENTIFY)
+        if self.state not in (State.IDLE, State.HOLDING, State.ESTOPPED):
+            return self._nak(kind, ErrorCode.BAD_STATE)
+        if not parameters_valid(message):
+            return self._nak(kind, ErrorCode.PARAMETER)
+        # The experiment's wheels: the plant alone, at rest where the wheels are (clamped ones
+        # included: the drive comes on again), its duties the experiment's, not the loop's.
+        self._identification = Identification(
+            message, experiment_plant(self.config, self.angles_rad)
+        )
+        self._clamped = None
+        self._run = Run(run_id=message.run_id, total=0)
+        self._queue.clear()
+        self.state = State.IDENTIFYING
+        self.error = ErrorCode.NONE
+        return self._ack(MessageType.IDENTIFY)
+
+    def _end_identification(self) -> None:
+        """The normal loop again, at rest where the experiment left the wheels."""
+        if self._identification is not None:
+            self._restart_loop(self._identification.plant.theta)
+            self._identification = None
+
     def _stop(self) -> None:
         if self.state == State.RUNNING:
             self._begin_ramp(State.IDLE, ErrorCode.NONE)
-        elif self.state == State.LOADING:
+        elif self.state in (State.LOADING, State.IDENTIFYING):
+            self._end_identification()
             self._queue.clear()
             self.state = State.IDLE
 
     def _estop(self) -> None:
         if self.state != State.ESTOPPED:
             # The drive goes off between two samples: the wheels clamp where they are now.
-            self._clamped = self._loop.angles
+            self._clamped = self.angles_rad
+        self._identification = None
         self._queue.clear()
         self._ramp = None
         self.state = State.ESTOPPED
@@ -229,12 +255,13 @@ class Firmware:
         """Run one control sample; the telemetry frame when this tick sends one."""
         run = self._run
         if (
-            self.state in (State.LOADING, State.RUNNING)
+            self.state in (State.LOADING, State.RUNNING, State.IDENTIFYING)
             and self.tick - self._last_frame_tick >= self.config.watchdog_ticks
         ):
             if self.state == State.RUNNING:
                 self._begin_ramp(State.HOLDING, ErrorCode.WATCHDOG)
             else:
+                self._end_identification()  # hold where the wheels are: the reference is 0
                 self._queue.clear()
                 self.state = State.HOLDING
                 self.error = ErrorCode.WATCHDOG
@@ -261,7 +288,14 @@ class Firmware:
             if self._ramp_index == len(self._ramp):
                 self._ramp = None
                 self.state, self.error = self._after_ramp
-        if self._clamped is not None:
+        self._data = None
+        identification = self._identification
+        if identification is not None:
+            loop_step, self._data = identification.step()
+            self._reference = np.zeros(N_WHEELS)
+            if identification.done:
+                self.state = State.IDLE
+        elif self._clamped is not None:
             zeros = np.zeros(N_WHEELS)
             loop_step = LoopStep(
                 angles=self._clamped.copy(),
@@ -281,49 +315,20 @@ class Firmware:
             reference_rad=self._reference,
             step=loop_step,
         )
-        telemetry = self._telemetry(record) if self.tick % TELEMETRY_DIVIDER == 0 else None
+        telemetry = None
+        if self.tick % TELEMETRY_DIVIDER == 0:
+            telemetry = telemetry_of(record, run, self.state, self.error, len(self._queue),
+                                     self.crc_errors)  # fmt: skip
+        if identification is not None and identification.done:
+            self._end_identification()
         self._last = record
         self.tick += 1
         return record, telemetry
 
-    def _telemetry(self, record: TickRecord) -> Telemetry:
-        run = self._run
-        step = record.step
-        bits = sum(1 << i for i in range(N_WHEELS) if step.saturated[i])
-        return Telemetry(
-            tick=record.tick & 0xFFFF_FFFF,
-            run_id=run.run_id,
-            state=int(self.state),
-            error=int(self.error),
-            executed_seq=run.executed_seq,
-            next_seq=run.next_seq,
-            buffer_level=len(self._queue),
-            underruns=run.underruns & 0xFFFF,
-            crc_errors=self.crc_errors & 0xFFFF,
-            saturated=bits,
-            flags=0,
-            measured=_units(step.measured / SETPOINT_UNIT_RAD),
-            reference=_units(record.reference_rad / SETPOINT_UNIT_RAD),
-            duty=_units(step.duty / DUTY_UNIT_PCT),
-        )
-
     def _begin_ramp(self, then: State, error: ErrorCode) -> None:
-        """Decelerate from the reference's current speed to rest in `STOP_TICKS`.
-
-        The speed v0 falls along a smoothstep, so the reference's acceleration starts and ends
-        at 0; it travels v0·T/2 more, blended onto the nearest encoder count, where the loop
-        has an exact equilibrium (docs/control.md), and stays within the wheels' range.
-        """
-        dt_s = 1.0 / CONTROL_RATE_HZ
-        duration_s = STOP_TICKS * dt_s
-        r0 = self._reference
-        v0 = (r0 - self._previous_reference) / dt_s
-        end = r0 + v0 * duration_s / 2
-        target = np.clip(quantize(end), *self._limits_rad)
-        tau = np.arange(1, STOP_TICKS + 1)[:, None] / STOP_TICKS
-        travel = v0 * duration_s * (tau - tau**3 + tau**4 / 2)
-        blend = (target - end) * (3 * tau**2 - 2 * tau**3)
-        self._ramp = np.clip(r0 + travel + blend, *self._limits_rad)
+        """Decelerate from the reference's current speed to rest in `STOP_TICKS`
+        (`studio.robot.stop_ramp`), then `then`."""
+        self._ramp = stop_ramp(self._reference, self._previous_reference, self._limits_rad)
         self._ramp_index = 0
         self._after_ramp = (then, error)
         self._queue.clear()
@@ -341,6 +346,8 @@ class Firmware:
                 plant=self.config.plant,
                 timestamping=self.config.timestamping,
                 gain_spread=self.config.gain_spread,
+                pole_scale=self.config.pole_scale,
+                dead_band_pct=self.config.dead_band_pct or 0.0,
                 capture_ticks_per_sample=CAPTURE_TICKS_PER_SAMPLE,
             ),
             initial_angles=angles,
@@ -359,14 +366,16 @@ class Firmware:
     @property
     def angles_rad(self) -> FloatArray:
         """(6,) the true wheel angles now."""
+        if self._identification is not None:
+            return self._identification.plant.theta.copy()
         return self._clamped.copy() if self._clamped is not None else self._loop.angles
+
+    @property
+    def ident_data(self) -> IdentData | None:
+        """The IDENT_DATA the latest sample sends (before its telemetry), or None."""
+        return self._data
 
     @property
     def last(self) -> TickRecord | None:
         """The latest tick's record."""
         return self._last
-
-
-def _units(values: FloatArray) -> tuple[int, int, int, int, int, int]:
-    a, b, c, d, e, f = (int(v) for v in np.clip(np.rint(values), -32768, 32767))
-    return a, b, c, d, e, f

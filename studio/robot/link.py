@@ -2,8 +2,9 @@
 
 `RobotLink` opens any pyserial URL (a device path, ``socket://host:port``, ``loop://``) and
 runs a background IO thread that decodes the robot's frames, keeps the latest telemetry,
-calls subscribers, streams a `Stream`'s setpoints, resends unacknowledged commands, sends
-heartbeats and notices a lost link. Every public method is thread-safe: a web service can
+calls subscribers, streams a `Stream`'s setpoints, collects an identification experiment's
+data (`studio.robot.identify`), resends unacknowledged commands, sends heartbeats and notices
+a lost link. Every public method is thread-safe: a web service can
 hold one link and call `play`, `stop` and `estop` from its request handlers while a
 subscriber forwards telemetry to browsers. docs/protocol.md, "The host's side".
 """
@@ -21,15 +22,18 @@ import numpy.typing as npt
 import serial
 
 from engine.geometry import Geometry
+from engine.identification.record import Experiment
 from engine.motion import Motion
 from engine.review import Review, review
 from studio.robot.errors import (
     HandshakeError,
+    IdentifyError,
     LinkLostError,
     NoRobotError,
     PortError,
     RobotError,
 )
+from studio.robot.identify import Identification, Progress, identify_message
 from studio.robot.link_io import READ_TIMEOUT_S, LinkIO
 from studio.robot.messages import (
     Begin,
@@ -161,12 +165,17 @@ class RobotLink(LinkIO):
         return info
 
     def close(self) -> None:
-        """Stop a run in progress (smoothly), end the IO thread and close the port."""
+        """Stop a run or an experiment in progress (smoothly), end the IO thread, close the port."""
         with self._lock:
             stream = self._stream
             if stream is not None and not stream.done and self._port is not None:
                 self._send(Stop())
                 self._fail_stream(Outcome.STOPPED, "the link was closed", time.monotonic())
+            identification = self._identification
+            if identification is not None and not identification.done:
+                if self._port is not None:
+                    self._send(Stop())
+                identification.fail(IdentifyError("the link was closed during the experiment"))
         self._closing.set()
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join(timeout=2.0)
@@ -251,22 +260,11 @@ class RobotLink(LinkIO):
             raise LinkLostError(
                 f"{self.url}: not connected" + (f": {self._lost}" if self._lost else "")
             )
-        with self._lock:
-            if self._stream is not None and not self._stream.done:
-                raise RobotError(
-                    f"a motion is playing ({self._stream.plan.motion.name!r}): stop it first"
-                )
-            sample = self._latest
-        if sample is None or time.monotonic() - sample.received_s > self._link_timeout_s:
-            raise LinkLostError(f"{self.url}: no recent telemetry to start from")
-        if sample.state in (State.LOADING, State.RUNNING, State.STOPPING):
-            raise RobotError(f"the robot is busy ({sample.state.name}): stop it first")
+        sample = self._idle_robot()
         plan = plan_play(motion, motion_review, self.geometry, sample.measured_rad)
         assert self._info is not None
         with self._lock:
-            self._run_id = self._run_id % 0xFFFE + 1
-            if self._run_id == sample.run_id:
-                self._run_id = self._run_id % 0xFFFE + 1
+            self._new_run_id(sample.run_id)
             now = time.monotonic()
             stream = Stream(plan, self._run_id, self._info.capacity_setpoints, now)
             stream.host_crc_errors = 0
@@ -275,14 +273,87 @@ class RobotLink(LinkIO):
             self._command(Begin(self._run_id, plan.total), now)
             return self._playback
 
+    def _idle_robot(self) -> TelemetrySample:
+        """The latest telemetry, recent, of a robot free for a run or an experiment; else
+        `RobotError` (a motion playing, an experiment running, the robot busy) or
+        `LinkLostError`."""
+        with self._lock:
+            if self._stream is not None and not self._stream.done:
+                raise RobotError(
+                    f"a motion is playing ({self._stream.plan.motion.name!r}): stop it first"
+                )
+            if self._identification is not None and not self._identification.done:
+                raise RobotError("an identification experiment is running: stop it first")
+            sample = self._latest
+        if sample is None or time.monotonic() - sample.received_s > self._link_timeout_s:
+            raise LinkLostError(f"{self.url}: no recent telemetry to start from")
+        if sample.state in (State.LOADING, State.RUNNING, State.STOPPING, State.IDENTIFYING):
+            raise RobotError(f"the robot is busy ({sample.state.name}): stop it first")
+        return sample
+
+    def _new_run_id(self, robots: int) -> int:
+        """The next run id: never 0, nor the robot's current one (`robots`)."""
+        self._run_id = self._run_id % 0xFFFE + 1
+        if self._run_id == robots:
+            self._run_id = self._run_id % 0xFFFE + 1
+        return self._run_id
+
+    # --- identifying ------------------------------------------------------------------------
+
+    def identify(
+        self,
+        wheel: int,
+        *,
+        kp_pct_per_rad: float = 15.0,
+        amplitude_pct: float,
+        samples: int,
+        seed: int,
+        progress: Progress | None = None,
+    ) -> Experiment:
+        """Run the identification experiment (thesis §6.2, figure 6.3) and return its record.
+
+        Every reference 0, a proportional controller of `kp_pct_per_rad` on each wheel, noise
+        uniform on ±`amplitude_pct` (in 0.01 % steps, from `seed`) added on `wheel`, `samples`
+        control samples (2 ms each, a multiple of 5). Blocks until the robot has sent every
+        sample and is idle again, calling `progress(samples_received, samples)` now and then.
+        Raises `IdentificationError` for a parameter out of its range, `RobotError` when a
+        motion plays or the robot is busy, `LinkLostError`, and `IdentifyError` when the
+        experiment does not complete (stopped, e-stopped, refused, the robot's watchdog, a
+        frame of its data lost, its noise not the seed's). `stop` or `estop` from another
+        thread ends it.
+        """
+        identify_message(1, wheel, kp_pct_per_rad, amplitude_pct, samples, seed)  # checks
+        if not self.connected:
+            raise LinkLostError(
+                f"{self.url}: not connected" + (f": {self._lost}" if self._lost else "")
+            )
+        sample = self._idle_robot()
+        with self._lock:
+            run_id = self._new_run_id(sample.run_id)
+            message = identify_message(run_id, wheel, kp_pct_per_rad, amplitude_pct, samples, seed)
+            identification = Identification(message)
+            self._identification = identification
+            self._command(message, time.monotonic())
+        try:
+            return identification.wait(self.stop, progress)
+        finally:
+            with self._lock:
+                if self._identification is identification:
+                    self._identification = None
+
+    # --- stopping ---------------------------------------------------------------------------
+
     def stop(self) -> None:
-        """Stop smoothly now: the robot decelerates and is at rest within 200 ms."""
+        """Stop smoothly now: the robot decelerates and is at rest within 200 ms (an
+        identification experiment ends, the wheels held where they are)."""
         with self._lock:
             now = time.monotonic()
             if self._stream is not None:
                 self._stream.request_stop()
-            self._commands.pop(MessageType.BEGIN, None)
-            self._commands.pop(MessageType.START, None)
+            if self._identification is not None:
+                self._identification.request_stop("stopped")
+            for kind in (MessageType.BEGIN, MessageType.START, MessageType.IDENTIFY):
+                self._commands.pop(kind, None)
             if self._port is not None and self._lost is None:
                 self._command(Stop(), now)
 
@@ -292,6 +363,8 @@ class RobotLink(LinkIO):
             now = time.monotonic()
             if self._stream is not None:
                 self._stream.request_stop()
+            if self._identification is not None:
+                self._identification.request_stop("e-stopped")
             self._commands.clear()
             if self._port is not None and self._lost is None:
                 self._command(EStop(), now)

@@ -10,11 +10,14 @@ from dataclasses import dataclass
 import serial
 
 from studio.listeners import Listeners
+from studio.robot.errors import IdentifyError, LinkLostError
+from studio.robot.identify import Identification
 from studio.robot.messages import (
     Ack,
     ErrorCode,
     Heartbeat,
     Hello,
+    IdentData,
     Info,
     Message,
     MessageType,
@@ -37,7 +40,7 @@ HEARTBEAT_INTERVAL_S = 0.04
 """Send a heartbeat when nothing else went out for this long: the robot's watchdog (100 ms)
 then needs two of them in a row lost before it stops."""
 COMMAND_RETRY_S = 0.03
-"""BEGIN, START, STOP and ESTOP are sent again until acknowledged, this often..."""
+"""BEGIN, START, STOP, ESTOP and IDENTIFY are sent again until acknowledged, this often..."""
 COMMAND_ATTEMPTS = 8
 """...this many times (240 ms); then the run fails."""
 READ_TIMEOUT_S = 0.002
@@ -80,6 +83,7 @@ class LinkIO:
         self._commands: dict[MessageType, _Command] = {}
         self._stream: Stream | None = None
         self._playback: Playback | None = None
+        self._identification: Identification | None = None
         self._bytes_out = self._bytes_in = self._frames_out = self._frames_in = 0
         self._bad_in = 0
 
@@ -143,10 +147,17 @@ class LinkIO:
                 self._on_ack(message, now)
             case Nak():
                 self._on_nak(message, now)
+            case IdentData():
+                if self._identification is not None:
+                    self._identification.on_data(message)
+                    self._identified()
             case Telemetry():
                 sample = TelemetrySample.of(message, now)
                 self._latest = sample
                 self._telemetry_seen.set()
+                if self._identification is not None:
+                    self._identification.on_telemetry(message)
+                    self._identified()
                 if stream is not None and not stream.done:
                     stream.on_telemetry(message, now)
                     if stream.phase != Phase.BEGIN:
@@ -160,12 +171,17 @@ class LinkIO:
         kind = type_of(ack.acked_type)
         command = self._commands.get(kind) if kind is not None else None
         stream = self._stream
-        # A BEGIN or START counts as acknowledged only for its own run.
+        # A BEGIN, START or IDENTIFY counts as acknowledged only for its own run.
         if command is not None and (
-            kind not in (MessageType.BEGIN, MessageType.START)
+            kind not in (MessageType.BEGIN, MessageType.START, MessageType.IDENTIFY)
             or ack.run_id == getattr(command.message, "run_id", None)
         ):
             del self._commands[command.message.TYPE]
+        identification = self._identification
+        if identification is not None and kind is not None:
+            if kind == MessageType.IDENTIFY and ack.run_id == identification.run_id:
+                identification.acknowledged()
+            identification.on_stop_acked(kind)
         if stream is None or stream.done:
             return
         if kind == MessageType.BEGIN and ack.run_id == stream.run_id:
@@ -178,6 +194,10 @@ class LinkIO:
         self._check_done()
 
     def _on_nak(self, nak: Nak, now: float) -> None:
+        identification = self._identification
+        if identification is not None and nak.refused_type == MessageType.IDENTIFY:
+            self._commands.pop(MessageType.IDENTIFY, None)
+            identification.on_nak(nak)
         stream = self._stream
         if stream is None or stream.done:
             return
@@ -201,12 +221,13 @@ class LinkIO:
                 continue
             if command.attempts >= COMMAND_ATTEMPTS:
                 del self._commands[kind]
-                self._fail_stream(
-                    Outcome.FAULT,
+                reason = (
                     f"the robot did not acknowledge {kind.name} ({command.attempts} tries in "
-                    f"{COMMAND_ATTEMPTS * COMMAND_RETRY_S:.2f} s)",
-                    now,
+                    f"{COMMAND_ATTEMPTS * COMMAND_RETRY_S:.2f} s)"
                 )
+                self._fail_stream(Outcome.FAULT, reason, now)
+                if self._identification is not None:
+                    self._identification.fail(IdentifyError(reason))
                 continue
             command.attempts += 1
             command.sent_s = now
@@ -254,6 +275,8 @@ class LinkIO:
             self._lost = reason
             self._commands.clear()
             self._fail_stream(Outcome.LINK_LOST, reason, time.monotonic())
+            if self._identification is not None:
+                self._identification.fail(LinkLostError(reason))
         # Reported through `lost` and the run's result; the log is for a service's operators.
         _log.info("%s", reason)
 
@@ -262,6 +285,14 @@ class LinkIO:
         if stream is not None and not stream.done:
             stream.fail(outcome, reason, now)
         self._check_done()
+
+    def _identified(self) -> None:
+        """Once the robot has the experiment (or it ended), IDENTIFY is not resent."""
+        identification = self._identification
+        if identification is not None and (identification.acked or identification.done):
+            command = self._commands.get(MessageType.IDENTIFY)
+            if command is not None and command.message == identification.message:
+                del self._commands[MessageType.IDENTIFY]
 
     def _check_done(self) -> None:
         stream, playback = self._stream, self._playback

@@ -23,6 +23,8 @@ NO_SEQUENCE = 0xFFFF_FFFF
 """`Telemetry.executed_seq` before the run has executed any setpoint."""
 FIRMWARE_ID_BYTES = 16
 """Bytes of `Info.firmware_id`: ASCII, NUL-padded."""
+IDENT_BATCH = 5
+"""Samples an IDENT_DATA frame carries: the robot sends one every 5th sample of an experiment."""
 
 
 class MessageType(IntEnum):
@@ -35,10 +37,12 @@ class MessageType(IntEnum):
     STOP = 0x05
     ESTOP = 0x06
     HEARTBEAT = 0x07
+    IDENTIFY = 0x08
     INFO = 0x41
     ACK = 0x42
     NAK = 0x43
     TELEMETRY = 0x44
+    IDENT_DATA = 0x45
 
 
 class ErrorCode(IntEnum):
@@ -67,6 +71,9 @@ class ErrorCode(IntEnum):
     """The frame names another run than the robot's current one."""
     OVERSIZE = 11
     """More bytes than the longest frame before a delimiter (host side only: never NAKed)."""
+    PARAMETER = 12
+    """A command's parameter is outside its range (IDENTIFY: wheel, flags, gain, amplitude,
+    samples, seed)."""
 
 
 class State(IntEnum):
@@ -84,6 +91,9 @@ class State(IntEnum):
     """Stopped by the watchdog or a fault; holding; the error byte says why."""
     ESTOPPED = 5
     """Drive off: the piezos clamp the wheels where they are."""
+    IDENTIFYING = 6
+    """Running the identification experiment (IDENTIFY): every reference 0, a proportional
+    controller on each wheel, noise on one; every sample reported in IDENT_DATA."""
 
 
 def state_of(value: int) -> State:
@@ -205,6 +215,28 @@ class Heartbeat:
 
 
 @dataclass(frozen=True)
+class Identify:
+    """Host → robot: run the identification experiment (thesis §6.2, figure 6.3) as run
+    `run_id`: every reference 0, u = saturate(kp·e + n) on each wheel, the noise n on `wheel`."""
+
+    TYPE: ClassVar[MessageType] = MessageType.IDENTIFY
+    LAYOUT: ClassVar[struct.Struct] = struct.Struct("<HBBHHII")
+    run_id: int
+    wheel: int
+    """The wheel the noise is injected on, 0–5."""
+    flags: int
+    """Reserved, 0."""
+    kp_units: int
+    """The proportional gain in 0.01 %/rad (1500: the thesis's 15 %/rad), 1 to 65,535."""
+    amplitude_units: int
+    """The noise's amplitude A in 0.01 % of duty: n is uniform on the integers in [−A, A]."""
+    samples: int
+    """The experiment's length M in control samples: a multiple of 5 in [5, 2²⁴]."""
+    seed: int
+    """The noise generator's seed (xorshift32), non-zero."""
+
+
+@dataclass(frozen=True)
 class Ack:
     """Robot → host: the frame of type `acked_type` was taken."""
 
@@ -274,13 +306,47 @@ class Telemetry:
         return np.array(self.duty, dtype=np.float64) * DUTY_UNIT_PCT
 
 
+@dataclass(frozen=True)
+class IdentData:
+    """Robot → host, after every 5th sample of an experiment: samples `first_sample` to
+    `first_sample` + 4, each the noise n, and the error e and plant input u of every wheel."""
+
+    TYPE: ClassVar[MessageType] = MessageType.IDENT_DATA
+    LAYOUT: ClassVar[struct.Struct] = struct.Struct("<HI")
+    SAMPLES: ClassVar[struct.Struct] = struct.Struct(f"<{IDENT_BATCH * 13}h")
+    """After the header: per sample n, then e of wheels 0–5, then u of wheels 0–5."""
+    run_id: int
+    first_sample: int
+    """The experiment's sample k of the first of the five (0, 5, 10, ...)."""
+    noise: tuple[int, ...]
+    """(5,) the injected noise n, `DUTY_UNIT_PCT`."""
+    error: tuple[int, ...]
+    """(5 × 6) the error e = 0 − count of each wheel, sample by sample, `SETPOINT_UNIT_RAD`."""
+    duty: tuple[int, ...]
+    """(5 × 6) the plant input u after saturation, sample by sample, `DUTY_UNIT_PCT`."""
+
+    def noise_units(self) -> npt.NDArray[np.int64]:
+        """(5,) wire units."""
+        return np.array(self.noise, dtype=np.int64)
+
+    def error_units(self) -> npt.NDArray[np.int64]:
+        """(5, 6) wire units."""
+        return np.array(self.error, dtype=np.int64).reshape(IDENT_BATCH, 6)
+
+    def duty_units(self) -> npt.NDArray[np.int64]:
+        """(5, 6) wire units."""
+        return np.array(self.duty, dtype=np.int64).reshape(IDENT_BATCH, 6)
+
+
 Message = (
-    Hello | Info | Begin | Setpoints | Start | Stop | EStop | Heartbeat | Ack | Nak | Telemetry
-)
+    Hello | Info | Begin | Setpoints | Start | Stop | EStop | Heartbeat | Identify | Ack | Nak
+    | Telemetry | IdentData
+)  # fmt: skip
 """Every message of the protocol."""
 
 MESSAGE_CLASSES: dict[int, type[Message]] = {
     int(cls.TYPE): cls
-    for cls in (Hello, Info, Begin, Setpoints, Start, Stop, EStop, Heartbeat, Ack, Nak, Telemetry)
-}
+    for cls in (Hello, Info, Begin, Setpoints, Start, Stop, EStop, Heartbeat, Identify, Ack, Nak,
+                Telemetry, IdentData)
+}  # fmt: skip
 """Each message class by its type byte."""

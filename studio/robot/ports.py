@@ -32,10 +32,15 @@ def vet_info(url: str, info: Info, geometry: Geometry) -> None:
     """Raise `HandshakeError` unless the robot at ``url`` speaks this protocol, carries the
     profile of ``geometry``, runs at 500 Hz with 50 µrad setpoints and can queue 200 ms."""
     if info.protocol_version != PROTOCOL_VERSION:
+        update = (
+            f"the robot's firmware ({info.firmware_id}) must be updated to version "
+            f"{PROTOCOL_VERSION}"
+            if info.protocol_version < PROTOCOL_VERSION
+            else "update the studio, or flash the robot with this studio's firmware"
+        )
         raise HandshakeError(
             f"{url}: the robot speaks protocol version {info.protocol_version}, this "
-            f"studio speaks {PROTOCOL_VERSION}: update the firmware ({info.firmware_id}) or "
-            "the studio"
+            f"studio speaks {PROTOCOL_VERSION}: {update}"
         )
     if info.fingerprint != geometry.fingerprint():
         raise HandshakeError(

@@ -23,12 +23,14 @@ from engine.motion import CONTROL_RATE_HZ as MOTION_RATE_HZ
 from studio.robot.bodies import FINGERPRINT_BYTES, MAX_BATCH_SETPOINTS, pack_body, unpack_body
 from studio.robot.errors import ProtocolError
 from studio.robot.messages import (
+    IDENT_BATCH,
     MESSAGE_CLASSES,
     SETPOINT_UNIT_RAD,
     Ack,
     ErrorCode,
     Heartbeat,
     Hello,
+    IdentData,
     Info,
     Message,
     Setpoints,
@@ -63,8 +65,10 @@ __all__ = [
 ]
 """With the two sizes that `studio.robot.bodies` defines, so that callers keep one import."""
 
-PROTOCOL_VERSION = 1
-"""The version this studio speaks; the first byte of every frame."""
+PROTOCOL_VERSION = 2
+"""The version this studio speaks; the first byte of every frame. Version 2 added the
+identification experiment (IDENTIFY, IDENT_DATA, the state IDENTIFYING, the error PARAMETER);
+version 1's messages keep their layouts."""
 BAUD_RATE = 921_600
 """The MBED's fastest UART rate (thesis §6.1)."""
 BITS_PER_BYTE = 10
@@ -175,6 +179,8 @@ def _check_length(cls: type[Message], body: bytes, version: int, kind: int) -> N
                 version,
                 kind,
             )
+    elif cls is IdentData:
+        expected = fixed + IdentData.SAMPLES.size
     else:
         expected = fixed
     if len(body) != expected:
@@ -268,7 +274,7 @@ class FrameDecoder:
 
 @dataclass(frozen=True)
 class BudgetLine:
-    """One message's share of the wire while a motion streams."""
+    """One message's share of the wire while a motion streams (or an experiment runs)."""
 
     direction: str
     """"host → robot" or "robot → host"."""
@@ -283,19 +289,36 @@ class BudgetLine:
         return self.frame_bytes * self.frames_per_s
 
 
-def bandwidth_budget() -> list[BudgetLine]:
-    """The bytes a second of streaming, message by message (docs/protocol.md shows the sum)."""
-    setpoint_frames = CONTROL_RATE_HZ / BATCH_SETPOINTS
-    batch = Setpoints(0, 0, (0,) * (6 * BATCH_SETPOINTS))
+def bandwidth_budget(identifying: bool = False) -> list[BudgetLine]:
+    """The bytes a second of streaming, message by message (docs/protocol.md shows the sum);
+    with `identifying`, of an identification experiment instead."""
     zeros = (0, 0, 0, 0, 0, 0)
     telemetry = Telemetry(0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, zeros, zeros, zeros)
+    heartbeat = len(encode(Heartbeat()))
+    telemetry_line = BudgetLine(
+        "robot → host", "TELEMETRY", len(encode(telemetry)), CONTROL_RATE_HZ / TELEMETRY_DIVIDER,
+        "every 5th control sample",
+    )  # fmt: skip
+    if identifying:
+        data = IdentData(0, 0, (0,) * IDENT_BATCH, zeros * IDENT_BATCH, zeros * IDENT_BATCH)
+        return [
+            BudgetLine("host → robot", "HEARTBEAT", heartbeat, 25.0,
+                       "every 40 ms: nothing else goes out during an experiment"),
+            BudgetLine("robot → host", "IDENT_DATA", len(encode(data)),
+                       CONTROL_RATE_HZ / IDENT_BATCH, f"{IDENT_BATCH} samples a frame at "
+                       f"{CONTROL_RATE_HZ} Hz"),
+            telemetry_line,
+            BudgetLine("robot → host", "ACK", len(encode(Ack(0, 0, 0, 0))), 1.0,
+                       "the IDENTIFY's, once (counted once a second)"),
+        ]  # fmt: skip
+    setpoint_frames = CONTROL_RATE_HZ / BATCH_SETPOINTS
+    batch = Setpoints(0, 0, (0,) * (6 * BATCH_SETPOINTS))
     return [
         BudgetLine("host → robot", "SETPOINTS", len(encode(batch)), setpoint_frames,
                    f"{BATCH_SETPOINTS} setpoints a frame at {CONTROL_RATE_HZ} Hz"),
-        BudgetLine("host → robot", "HEARTBEAT", len(encode(Heartbeat())), 25.0,
+        BudgetLine("host → robot", "HEARTBEAT", heartbeat, 25.0,
                    "at most every 40 ms (none while setpoints flow)"),
-        BudgetLine("robot → host", "TELEMETRY", len(encode(telemetry)),
-                   CONTROL_RATE_HZ / TELEMETRY_DIVIDER, "every 5th control sample"),
+        telemetry_line,
         BudgetLine("robot → host", "ACK", len(encode(Ack(0, 0, 0, 0))), setpoint_frames,
                    "one per SETPOINTS frame"),
     ]  # fmt: skip

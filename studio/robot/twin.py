@@ -256,8 +256,9 @@ class Twin:
             for chunk in self._decoder.split(data):
                 self._receive(chunk)
         record, telemetry = fw.step()
-        if telemetry is not None and link_up:
-            self._send(telemetry)
+        for message in (fw.ident_data, telemetry):  # an experiment's data first, as the robot
+            if message is not None and link_up:
+                self._send(message)
         self._log_tick(record)
         if link_up and self._out and fw.tick >= self._write_after:
             limit = len(self._out)

@@ -1,6 +1,7 @@
 """Scenario steps for `Pair`: send frames, run samples, and compare the two sides as they go.
 
-Answers (INFO, ACK, NAK) must be byte for byte the same. Telemetry must be too, except its
+Answers (INFO, ACK, NAK) and an experiment's IDENT_DATA must be byte for byte the same.
+Telemetry must be too, except its
 duty, where the single-precision loop may differ from the double-precision one by up to
 `DUTY_UNITS` (0.01 % each), and its time-stamped measurement (`MEASURED_UNITS`);
 `Comparison` counts how many telemetry frames were identical and the largest differences
@@ -16,7 +17,7 @@ import numpy.typing as npt
 
 from studio.robot.messages import Begin, Heartbeat, Message, Setpoints, Start
 from studio.robot.protocol import encode, to_units
-from tests.firmware.harness import Pair, telemetry_of
+from tests.firmware.harness import Pair, split_sent, telemetry_of
 
 DUTY_UNITS = 10
 """0.1 % of duty in telemetry units."""
@@ -30,6 +31,7 @@ class Comparison:
     """What a scenario saw, both sides."""
 
     answers: int = 0
+    ident_data: int = 0
     telemetry: int = 0
     telemetry_identical: int = 0
     max_duty_units: int = 0
@@ -40,6 +42,19 @@ class Comparison:
         self.answers += 1
         if python != c:
             self.problems.append(f"{what}: python {python.hex()} != c {c.hex()}")
+
+    def check_sent(self, tick: int, python: bytes, c: bytes) -> None:
+        """A sample's frames: its IDENT_DATA byte for byte, then its telemetry."""
+        (python_data, python_rest), (c_data, c_rest) = split_sent(python), split_sent(c)
+        if python_data + python_rest != python or c_data + c_rest != c:
+            self.problems.append(f"tick {tick}: IDENT_DATA sent after the telemetry")
+        if python_data or c_data:
+            self.ident_data += 1
+            if python_data != c_data:
+                self.problems.append(
+                    f"tick {tick}: IDENT_DATA python {python_data.hex()} != c {c_data.hex()}"
+                )
+        self.check_telemetry(tick, python_rest, c_rest)
 
     def check_telemetry(self, tick: int, python: bytes, c: bytes) -> None:
         if not python and not c:
@@ -81,7 +96,7 @@ class Scenario:
             if self.heartbeat_every and tick % self.heartbeat_every == 0:
                 self.send(Heartbeat())
             python, c = self.pair.tick()
-            self.seen.check_telemetry(tick, python, c)
+            self.seen.check_sent(tick, python, c)
             record, sample = self.pair.records[-1], self.pair.samples[-1]
             if (record.executed_seq, record.setpoint, int(record.state)) != (
                 sample.executed_seq, sample.setpoint, sample.state,

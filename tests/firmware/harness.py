@@ -29,7 +29,7 @@ from studio.robot.cfirmware.binding import (
 )
 from studio.robot.cfirmware.plant import WheelPlant, event_ticks
 from studio.robot.firmware import Firmware, FirmwareConfig, TickRecord
-from studio.robot.messages import Message, Telemetry
+from studio.robot.messages import IdentData, Message, Telemetry
 from studio.robot.protocol import FrameDecoder, decode_frame, encode
 
 FloatArray = npt.NDArray[np.float64]
@@ -126,16 +126,25 @@ class Pair:
         return b"".join(encode(a) for a in answers), self.c.firmware.take()
 
     def tick(self) -> tuple[bytes, bytes]:
-        """One sample on each side: the telemetry each sends (or nothing)."""
+        """One sample on each side: what each sends (an experiment's IDENT_DATA, then the
+        telemetry, either or both or nothing)."""
         record, telemetry = self.reference.step()
         self.records.append(record)
         self.c.firmware.tick(self.c.encoders_now())
         status = self.c.firmware.status()
         self.samples.append(self.c.after_tick(status, wheels=self.reference.angles_rad))
-        return (encode(telemetry) if telemetry else b""), self.c.firmware.take()
+        sent = [m for m in (self.reference.ident_data, telemetry) if m is not None]
+        return b"".join(encode(m) for m in sent), self.c.firmware.take()
 
 
 def telemetry_of(frame: bytes) -> Telemetry:
     item = decode_frame(frame[:-1])
     assert isinstance(item.message, Telemetry), item
     return item.message
+
+
+def split_sent(sent: bytes) -> tuple[bytes, bytes]:
+    """What a sample sent: its IDENT_DATA frames, and the rest (its TELEMETRY, or nothing)."""
+    frames = [f + b"\0" for f in sent.split(b"\0")[:-1]]
+    data = [f for f in frames if isinstance(decode_frame(f[:-1]).message, IdentData)]
+    return b"".join(data), b"".join(f for f in frames if f not in data)

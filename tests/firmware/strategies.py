@@ -15,6 +15,8 @@ from studio.robot.messages import (
     EStop,
     Heartbeat,
     Hello,
+    IdentData,
+    Identify,
     Info,
     Message,
     MessageType,
@@ -31,6 +33,7 @@ u16 = st.integers(0, 0xFFFF)
 u32 = st.integers(0, 0xFFFF_FFFF)
 i16 = st.integers(-0x8000, 0x7FFF)
 six = st.tuples(i16, i16, i16, i16, i16, i16)
+thirty = st.lists(i16, min_size=30, max_size=30).map(tuple)
 ascii_id = st.text(st.characters(min_codepoint=1, max_codepoint=127), max_size=16)
 fingerprints = st.binary(min_size=32, max_size=32).map(bytes.hex)
 
@@ -54,6 +57,8 @@ messages: st.SearchStrategy[Message] = st.one_of(
     st.builds(Ack, u8, u16, u32, u16),
     st.builds(Nak, u8, u8, u16, u32, u16),
     st.builds(Telemetry, u32, u16, u8, u8, u32, u32, u16, u16, u16, u8, u8, six, six, six),
+    st.builds(Identify, u16, u8, u8, u16, u16, u32, u32),
+    st.builds(IdentData, u16, u32, st.tuples(i16, i16, i16, i16, i16), thirty, thirty),
 )
 
 
@@ -162,6 +167,18 @@ def c_message(message: Message) -> CMessage:
             )
         case Telemetry():
             _telemetry(m, message)
+        case Identify():
+            i = body.identify
+            for name in ("run_id", "wheel", "flags", "kp_units", "amplitude_units", "samples",
+                         "seed"):  # fmt: skip
+                setattr(i, name, getattr(message, name))
+        case IdentData():
+            d = body.ident_data
+            d.run_id, d.first_sample = message.run_id, message.first_sample
+            d.noise[:] = list(message.noise)
+            for k in range(5):
+                d.error[k][:] = list(message.error[6 * k : 6 * k + 6])
+                d.duty[k][:] = list(message.duty[6 * k : 6 * k + 6])
     return m
 
 

@@ -26,7 +26,7 @@ from studio.robot.messages import (
     Stop,
     Telemetry,
 )
-from studio.robot.protocol import encode, payload_of, to_units
+from studio.robot.protocol import PROTOCOL_VERSION, encode, payload_of, to_units
 from tests.firmware.conformance import Scenario, ramp_units
 from tests.firmware.harness import Pair
 
@@ -142,7 +142,8 @@ def test_damaged_truncated_and_oversize_frames(library: Library, geometry: Geome
 
     wrong_length = payload_of(Begin(3, 100))[:-3] + b"\x00"
     s.send(bytes(cobs.encode(wrong_length)) + b"\0", "a frame of the wrong length (bad CRC)")
-    s.send(bytes(cobs.encode(payload_of(Begin(3, 100), version=2))) + b"\0", "version 2")
+    another = payload_of(Begin(3, 100), version=PROTOCOL_VERSION + 1)
+    s.send(bytes(cobs.encode(another)) + b"\0", "another version")
     s.run(11)
     s.assert_conforms()
     assert s.pair.reference.crc_errors >= 4

@@ -29,10 +29,13 @@ from engine import Geometry
 from studio.robot.cfirmware.binding import Config
 from studio.robot.firmware import Firmware, FirmwareConfig
 from studio.robot.messages import (
+    Ack,
     Begin,
     EStop,
     Heartbeat,
     Hello,
+    IdentData,
+    Identify,
     Message,
     Start,
     Stop,
@@ -45,11 +48,17 @@ from tests.firmware.strategies import frames, messages, setpoints, streams
 DRIVER = Path(__file__).with_name("asan_driver.py")
 CAPACITY = 48
 small_runs = st.integers(0, 2)
+identifies = st.builds(
+    Identify, small_runs, st.integers(0, 7), st.integers(0, 1), st.integers(0, 4000),
+    st.integers(0, 5001), st.integers(0, 12).map(lambda n: 5 * n), st.integers(0, 3),
+)  # fmt: skip
+"""Experiments short enough to end within a stream, and their refusals."""
 host_messages: st.SearchStrategy[Message] = st.one_of(
     st.builds(Hello, st.integers(0, 0xFFFF_FFFF)),
     st.builds(Begin, small_runs, st.integers(0, 80)),
     setpoints(small_runs).map(lambda s: type(s)(s.run_id, s.first_seq % 64, s.values)),
     st.builds(Start, small_runs),
+    identifies,
     st.just(Stop()),
     st.just(EStop()),
     st.just(Heartbeat()),
@@ -119,15 +128,20 @@ def _init_payload(geometry: Geometry, timestamping: bool = False) -> bytes:
     return bytes(memoryview(config).cast("B")) + struct.pack("<6i", *([0] * 6))
 
 
-def _comparable(frame: bytes) -> list[object]:
-    """Each frame, with a TELEMETRY's wheel-dependent fields blanked (the driver's wheels do
-    not move; the reference's do)."""
+def _comparable(frame: bytes, identified: bool) -> list[object]:
+    """Each frame, with a TELEMETRY's and an IDENT_DATA's wheel-dependent fields blanked (the
+    driver's wheels do not move; the reference's do, under an experiment's noise too, and the
+    loops then hold where it left them: once one ran, the reference is the wheels')."""
     out: list[object] = []
     for chunk in frame.split(b"\0")[:-1]:
         message = decode_frame(chunk).message
         if isinstance(message, Telemetry):
             zeros = (0,) * 6
             message = replace(message, saturated=0, measured=zeros, duty=zeros)
+            if identified:
+                message = replace(message, reference=zeros)
+        elif isinstance(message, IdentData):
+            message = replace(message, error=(0,) * 30, duty=(0,) * 30)
         out.append(message)
     return out
 
@@ -141,14 +155,18 @@ def test_any_stream_leaves_it_standing_and_answering_as_python(
     reference = Firmware(geometry.fingerprint(), geometry.wheel_limits, np.zeros(6), config)
     decoder = FrameDecoder()
     assert sanitised.call(b"I", _init_payload(geometry)) == struct.pack("<i", 0)
+    identified = False
     for piece, pause in zip(pieces, pauses, strict=False):
         answers = [a for c in decoder.split(piece) for a in reference.receive(decode_frame(c))]
         assert sanitised.call(b"F", piece) == b"".join(encode(a) for a in answers)
+        identified |= any(isinstance(a, Ack) and a.acked_type == Identify.TYPE for a in answers)
         sent = b""
         for _ in range(pause):
             telemetry = reference.step()[1]
-            sent += encode(telemetry) if telemetry else b""
-        assert _comparable(sanitised.call(b"T", struct.pack("<I", pause))) == _comparable(sent)
+            for message in (reference.ident_data, telemetry):
+                sent += encode(message) if message else b""
+        ticked = sanitised.call(b"T", struct.pack("<I", pause))
+        assert _comparable(ticked, identified) == _comparable(sent, identified)
 
 
 @settings(max_examples=200, deadline=None)

@@ -15,6 +15,7 @@ ABI_VERSION = 1
 FIRMWARE_ID_BYTES = 16
 FINGERPRINT_BYTES = 32
 MAX_BATCH = 16
+IDENT_BATCH = 5
 PLANTS = ("integrating", "identified")
 """`ixi_config.plant`: the index of the plant model whose feedforward the firmware runs."""
 
@@ -144,6 +145,28 @@ class _Telemetry(ctypes.Structure):
     ]
 
 
+class _Identify(ctypes.Structure):
+    _fields_ = [
+        ("run_id", ctypes.c_uint16),
+        ("wheel", ctypes.c_uint8),
+        ("flags", ctypes.c_uint8),
+        ("kp_units", ctypes.c_uint16),
+        ("amplitude_units", ctypes.c_uint16),
+        ("samples", ctypes.c_uint32),
+        ("seed", ctypes.c_uint32),
+    ]
+
+
+class _IdentData(ctypes.Structure):
+    _fields_ = [
+        ("run_id", ctypes.c_uint16),
+        ("first_sample", ctypes.c_uint32),
+        ("noise", ctypes.c_int16 * IDENT_BATCH),
+        ("error", _Six16 * IDENT_BATCH),
+        ("duty", _Six16 * IDENT_BATCH),
+    ]
+
+
 class _Body(ctypes.Union):
     _fields_ = [
         ("nonce", ctypes.c_uint32),
@@ -153,6 +176,8 @@ class _Body(ctypes.Union):
         ("run_id", ctypes.c_uint16),
         ("answer", _Answer),
         ("telemetry", _Telemetry),
+        ("identify", _Identify),
+        ("ident_data", _IdentData),
     ]
 
 

@@ -19,7 +19,14 @@ from studio.robot.cfirmware.binding import (
 from studio.robot.cfirmware.library import load_library
 from studio.robot.cfirmware.plant import WheelPlant, event_ticks
 from studio.robot.firmware_config import CAPTURE_TICKS_PER_SAMPLE, FirmwareConfig, TickRecord
-from studio.robot.messages import SETPOINT_UNIT_RAD, ErrorCode, Message, State, Telemetry
+from studio.robot.messages import (
+    SETPOINT_UNIT_RAD,
+    ErrorCode,
+    IdentData,
+    Message,
+    State,
+    Telemetry,
+)
 from studio.robot.protocol import DELIMITER, Received, decode_frame
 
 FloatArray = npt.NDArray[np.float64]
@@ -80,13 +87,20 @@ class CoreFirmware:
         self.fingerprint = fingerprint
         angles = np.array(initial_angles_rad, dtype=np.float64).reshape(N_WHEELS)
         spread = self.config.gain_spread or DEFAULT_GAIN_SPREAD
-        self.plant = WheelPlant(self.config.plant, angles, spread)
+        self.plant = WheelPlant(
+            self.config.plant,
+            angles,
+            spread,
+            pole_scale=self.config.pole_scale,
+            dead_band_pct=self.config.dead_band_pct,
+        )
         settings = settings_of(fingerprint, wheel_limits_rad, self.config)
         self.core = CFirmware(library or load_library(), settings, self.plant.counts)
         self._k = 0
         self._first = self._last_edge = np.zeros(N_WHEELS, dtype=np.int64)
         self._drive_offs = 0
         self._last: TickRecord | None = None
+        self._data: IdentData | None = None
 
     def receive(self, item: Received) -> list[Message]:
         """Hand the core one frame taken off the wire; returns the answers to send."""
@@ -113,9 +127,13 @@ class CoreFirmware:
         self._last = record
         self._k += 1
         sent = [_message(frame) for frame in _frames(self.core.take())]
+        data = [m for m in sent if isinstance(m, IdentData)]
         telemetry = [m for m in sent if isinstance(m, Telemetry)]
-        if len(telemetry) != len(sent) or len(sent) > 1:
-            raise CFirmwareError(f"the C firmware sent {sent} in one sample, one TELEMETRY at most")
+        if sent != [*data[:1], *telemetry[:1]]:
+            raise CFirmwareError(
+                f"the C firmware sent {sent} in one sample: an IDENT_DATA and a TELEMETRY at most"
+            )
+        self._data = data[0] if data else None
         return record, telemetry[0] if telemetry else None
 
     # --- what the twin reads ----------------------------------------------------------------
@@ -154,6 +172,11 @@ class CoreFirmware:
     def angles_rad(self) -> FloatArray:
         """(6,) the true wheel angles now."""
         return self.plant.theta.copy()
+
+    @property
+    def ident_data(self) -> IdentData | None:
+        """The IDENT_DATA the latest sample sent (before its telemetry), or None."""
+        return self._data
 
     @property
     def last(self) -> TickRecord | None:

@@ -20,6 +20,8 @@ from studio.robot.messages import (
     EStop,
     Heartbeat,
     Hello,
+    IdentData,
+    Identify,
     Info,
     Message,
     Nak,
@@ -43,6 +45,7 @@ from studio.robot.protocol import (
 DOC = Path(__file__).parents[3] / "docs" / "protocol.md"
 FINGERPRINT = "0e089886517c11b8cfec4eeacb81385e71996b2f534f10fd4e07aa9bbeb0756f"
 
+DATA = IdentData(9, 995, (-5000, 0, 1, -1, 5000), tuple(range(-15, 15)), tuple(range(100, 130)))
 MESSAGES: list[Message] = [
     Hello(0xDEADBEEF),
     Info(7, PROTOCOL_VERSION, 512, 500, 5, 50, "ixi-twin/1", FINGERPRINT),
@@ -55,6 +58,8 @@ MESSAGES: list[Message] = [
     Heartbeat(),
     Ack(3, 3, 130, 150),
     Nak(3, int(ErrorCode.GAP), 3, 120, 0),
+    Identify(9, 5, 0, 1500, 5000, (1 << 24) - 1, 0xFFFF_FFFF),
+    DATA,
     Telemetry(
         123456, 3, 2, 0, 119, 130, 11, 1, 2, 0b100001, 0,
         (1, -2, 3, -4, 5, -6), (10, 20, 30, 40, 50, 60), (5000, -5000, 0, 1, -1, 250),
@@ -79,12 +84,30 @@ def test_the_crc_is_crc16_ccitt_false_little_endian_after_the_body() -> None:
 
 def test_setpoints_and_telemetry_have_the_documented_byte_layout() -> None:
     payload = payload_of(Setpoints(0x0A0B, 0x01020304, (1, -1, 2, -2, 3, -3)))
-    assert payload[:2] == bytes([1, 0x03])
+    assert payload[:2] == bytes([PROTOCOL_VERSION, 0x03])
     assert payload[2:9] == bytes([0x0B, 0x0A, 0x04, 0x03, 0x02, 0x01, 1])
     assert struct.unpack("<6h", payload[9:21]) == (1, -1, 2, -2, 3, -3)
     assert len(payload) == 2 + 7 + 12 + 2
     assert len(payload_of(MESSAGES[-1])) == 2 + 60 + 2
     assert len(payload_of(MESSAGES[1])) == 2 + 62 + 2
+
+
+def test_identify_and_ident_data_have_the_documented_byte_layout() -> None:
+    payload = payload_of(Identify(0x0A0B, 4, 0, 1500, 250, 30_000, 0x01020304))
+    assert payload[:2] == bytes([PROTOCOL_VERSION, 0x08]) and len(payload) == 2 + 16 + 2
+    assert payload[2:18] == struct.pack("<HBBHHII", 0x0A0B, 4, 0, 1500, 250, 30_000, 0x01020304)
+    data = DATA
+    payload = payload_of(data)
+    assert payload[:2] == bytes([PROTOCOL_VERSION, 0x45]) and len(payload) == 2 + 136 + 2
+    assert len(encode(data)) == 142
+    assert payload[2:8] == struct.pack("<HI", 9, 995)
+    for i in range(5):  # per sample: n, e of the six wheels, u of the six
+        values = struct.unpack_from("<13h", payload, 8 + 26 * i)
+        assert values == (data.noise[i], *data.error[6 * i : 6 * i + 6],
+                          *data.duty[6 * i : 6 * i + 6])  # fmt: skip
+    assert data.error_units()[4].tolist() == list(range(9, 15))
+    with pytest.raises(ProtocolError, match=r"5, 6 × 5 and 6 × 5"):
+        encode(IdentData(1, 0, (0,) * 4, (0,) * 30, (0,) * 30))
 
 
 def test_a_frame_with_one_byte_changed_is_refused_and_reported() -> None:
@@ -162,4 +185,22 @@ def test_the_streaming_budget_uses_under_half_the_link_and_the_doc_shows_the_sum
     assert f"**{total:,.0f} bytes/s**" in text
     for line in budget:
         row = rf"\| {line.direction} \| {line.message} \| {line.frame_bytes} \| "
+        assert re.search(row, text), row
+
+
+def test_an_experiment_uses_under_half_the_link_and_the_doc_shows_its_sum() -> None:
+    budget = bandwidth_budget(identifying=True)
+    total = sum(line.bytes_per_s for line in budget)
+    assert total <= 0.5 * WIRE_BYTES_PER_S
+    data = next(line for line in budget if line.message == "IDENT_DATA")
+    assert (data.frame_bytes, data.bytes_per_s) == (142, 14_200)
+    robot = sum(line.bytes_per_s for line in budget if line.direction == "robot → host")
+    text = DOC.read_text(encoding="utf-8")
+    assert f"**{total:,.0f} bytes/s**" in text
+    assert f"{robot:,.0f} bytes/s" in text
+    percent = 100 * total * 10 / 921_600
+    assert f"**{percent:.1f} % of 921,600 baud**" in text
+    for line in budget:
+        row = (rf"\| {line.direction} \| {line.message} \| {line.frame_bytes} \| "
+               rf"{line.frames_per_s:g} \| {line.bytes_per_s:,.0f} \|")  # fmt: skip
         assert re.search(row, text), row
