@@ -111,13 +111,14 @@ def nominal_robot(plant: str = DEFAULT_PLANT) -> RobotModel:
     return RobotModel(tuple(WheelModel(gain=g) for g in DEFAULT_GAIN_SPREAD), plant, "nominal")
 
 
-def random_robot(seed: int, plant: str = DEFAULT_PLANT) -> RobotModel:
+def random_robot(seed: int, plant: str = DEFAULT_PLANT, dead_band: bool = True) -> RobotModel:
     """A reproducible robot drawn uniformly within `GAIN_RANGE`, `POLE_SCALE_RANGE` and
-    `DEAD_BAND_RANGE_PCT` (numpy's PCG64 from `seed`)."""
+    `DEAD_BAND_RANGE_PCT` (numpy's PCG64 from `seed`); without its dead bands where not
+    `dead_band` (the same gains and resonances: the draws are the same)."""
     rng = np.random.default_rng(int(seed))
     gains = rng.uniform(*GAIN_RANGE, N_WHEELS)
     poles = rng.uniform(*POLE_SCALE_RANGE, N_WHEELS)
-    dead = rng.uniform(*DEAD_BAND_RANGE_PCT, N_WHEELS)
+    dead = rng.uniform(*DEAD_BAND_RANGE_PCT, N_WHEELS) * (1.0 if dead_band else 0.0)
     wheels = tuple(
         WheelModel(gain=round(float(g), 4), pole_scale=round(float(p), 4),
                    dead_band_pct=round(float(d), 3))

@@ -11,6 +11,7 @@ import numpy as np
 
 from engine import IxiError, jacobian
 from studio.cli.common import CliError, emit_json, geometry_of
+from studio.cli.identify import identify_command
 from studio.cli.kinematics import fk, ik
 from studio.cli.review import review_command
 from studio.cli.robot import push_command
@@ -69,6 +70,7 @@ cli.add_command(workspace)
 cli.add_command(review_command)
 cli.add_command(twin_command)
 cli.add_command(push_command)
+cli.add_command(identify_command)
 cli.add_command(serve)
 cli.add_command(sound)
 

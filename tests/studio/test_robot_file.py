@@ -38,7 +38,10 @@ def _calibrated() -> RobotModel:
 def test_a_calibration_round_trips_through_toml(tmp_path: Path) -> None:
     robot = _calibrated()
     identity = Identity(firmware_id="ixi-0042", fingerprint=FINGERPRINT)
-    fits = [{"trusted_to_hz": 42.5, "note": "ok"}] + [None] * 5
+    fits: list[dict[str, float | str | list[float]] | None] = [
+        {"trusted_to_hz": 42.5, "note": "ok"}
+    ]
+    fits += [None] * 5
     written = RobotFile.of(robot, identity=identity, date="2026-12-17T12:00:00Z", fits=fits)
     path = save_robot_file(written, calibration_path(tmp_path, identity))
     again = load_robot_file(path)
