@@ -21,7 +21,7 @@ CLANG ?= /usr/bin/clang
 PYTHON ?= ../.venv/bin/python
 BUILD ?= build
 
-CORE_SOURCES := core/memory_uart.c core/frame.c core/messages.c core/queue.c core/design.c core/fixed.c core/estimator_fit.c core/estimator.c core/control.c core/identify.c core/firmware.c core/tick.c core/service.c
+CORE_SOURCES := core/memory_uart.c core/frame.c core/messages.c core/queue.c core/design.c core/fixed.c core/estimator_fit.c core/estimator.c core/control.c core/feedforward.c core/identify.c core/firmware.c core/tick.c core/service.c
 HOST_SOURCES := host/ixi_host.c
 HEADERS := $(wildcard core/*.h host/*.h)
 

@@ -1,6 +1,8 @@
 /* The six wheel loops (control.h): measurement, C(z) + F(z), saturation. */
 #include "control.h"
 
+#include <stddef.h>
+
 #include "coefficients.h"
 
 /* The count's steps in Q15 wire units. */
@@ -34,7 +36,12 @@ static int32_t within_reach(int32_t r)
 void ixi_loop_init(ixi_loop *loop, int plant, int feedforward, int timestamping,
                    uint32_t ticks_per_sample)
 {
-    loop->feedforward = &ixi_feedforward_designs[plant == IXI_PLANT_MODEL_IDENTIFIED ? 1 : 0];
+    int w;
+    loop->nominal = &ixi_feedforward_designs[plant == IXI_PLANT_MODEL_IDENTIFIED ? 1 : 0];
+    for (w = 0; w < IXI_WHEELS; ++w) {
+        loop->feedforward[w] = loop->nominal;
+    }
+    loop->installed_mask = 0;
     loop->use_feedforward = (uint8_t)(feedforward != 0);
     loop->timestamping = (uint8_t)(timestamping != 0);
     loop->ticks_per_sample = ticks_per_sample;
@@ -43,11 +50,23 @@ void ixi_loop_init(ixi_loop *loop, int plant, int feedforward, int timestamping,
     loop->now = 0;
 }
 
+void ixi_loop_install(ixi_loop *loop, int wheel, const ixi_feedforward_design *design)
+{
+    if (design == NULL) {
+        loop->feedforward[wheel] = loop->nominal;
+        loop->installed_mask = (uint8_t)(loop->installed_mask & ~(1u << wheel));
+    } else {
+        loop->installed[wheel] = *design;
+        loop->feedforward[wheel] = &loop->installed[wheel];
+        loop->installed_mask = (uint8_t)(loop->installed_mask | (1u << wheel));
+    }
+}
+
 void ixi_loop_restart(ixi_loop *loop, const int32_t *counts, const int32_t *reference_q15)
 {
-    const ixi_feedforward_design *ff = loop->feedforward;
     int w, i;
     for (w = 0; w < IXI_WHEELS; ++w) {
+        const ixi_feedforward_design *ff = loop->feedforward[w];
         ixi_wheel *wheel = &loop->wheels[w];
         /* The differenced feedforward rests at 0; F of r at (I - A)^-1 B r. */
         const int32_t input = ff->differenced ? 0 : within_reach(reference_q15[w]);
@@ -142,7 +161,7 @@ static int64_t wheel_step(ixi_loop *loop, int w, const ixi_encoders *enc, int32_
     command = filter_step(&ixi_controller_design, wheel->xc,
                           clip32((int64_t)reference - count * STEP_Q15 - offset_q15));
     if (loop->use_feedforward) {
-        const ixi_feedforward_design *ff = loop->feedforward;
+        const ixi_feedforward_design *ff = loop->feedforward[w];
         command += filter_step(&ff->filter, wheel->xf,
                                ff->differenced ? (int32_t)((int64_t)reference - previous) : reference);
     }

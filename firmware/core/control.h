@@ -28,7 +28,10 @@ typedef struct ixi_wheel {
 
 typedef struct ixi_loop {
     ixi_wheel wheels[IXI_WHEELS];
-    const ixi_feedforward_design *feedforward;
+    const ixi_feedforward_design *feedforward[IXI_WHEELS]; /* each wheel's: nominal or installed */
+    const ixi_feedforward_design *nominal;                 /* the plant's (coefficients.h) */
+    ixi_feedforward_design installed[IXI_WHEELS];          /* FEEDFORWARD's, in RAM */
+    uint8_t installed_mask;                                /* bit w: wheel w runs installed[w] */
     uint8_t use_feedforward;
     uint8_t timestamping;
     uint8_t clock_started;
@@ -46,6 +49,9 @@ typedef struct ixi_loop_output {
 
 void ixi_loop_init(ixi_loop *loop, int plant, int feedforward, int timestamping,
                    uint32_t ticks_per_sample);
+
+/* Wheel `wheel` runs `design` from the next restart on (copied), or the nominal one (NULL). */
+void ixi_loop_install(ixi_loop *loop, int wheel, const ixi_feedforward_design *design);
 
 /* Start (again) at rest: the wheels at `counts`, holding `reference_q15` (its count): the
  * controller settled on a zero error, the feedforward on the reference, no encoder events. */

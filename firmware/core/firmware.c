@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "coefficients.h"
+#include "feedforward.h"
 #include "internal.h"
 
 static int64_t round_div(int64_t x, int64_t d)
@@ -270,6 +271,31 @@ static void identify(ixi_firmware *fw, const ixi_identify_request *r)
     ack(fw, IXI_IDENTIFY);
 }
 
+static void feedforward(ixi_firmware *fw, const ixi_feedforward_request *r)
+{
+    ixi_feedforward_design design;
+    if (fw->state != IXI_IDLE && fw->state != IXI_HOLDING && fw->state != IXI_ESTOPPED) {
+        nak(fw, IXI_FEEDFORWARD, IXI_E_BAD_STATE);
+        return;
+    }
+    if (!ixi_feedforward_valid(r, fw->loop.nominal->differenced)) {
+        nak(fw, IXI_FEEDFORWARD, IXI_E_PARAMETER);
+        return;
+    }
+    if (r->flags & IXI_FEEDFORWARD_NOMINAL) {
+        ixi_loop_install(&fw->loop, r->wheel, NULL);
+    } else {
+        ixi_feedforward_design_of(r, &design);
+        ixi_loop_install(&fw->loop, r->wheel, &design);
+    }
+    if (fw->state != IXI_ESTOPPED) {
+        /* The loops restart at rest where the wheels are, at the next sample (its counts);
+         * after an e-stop the BEGIN or IDENTIFY that powers the drive again restarts them. */
+        fw->restart_pending = 1;
+    }
+    ack(fw, IXI_FEEDFORWARD);
+}
+
 static void stop(ixi_firmware *fw)
 {
     if (fw->state == IXI_RUNNING) {
@@ -334,6 +360,9 @@ static void handle(ixi_firmware *fw, ixi_decoded decoded, const ixi_message *m)
         break;
     case IXI_IDENTIFY:
         identify(fw, &m->body.identify);
+        break;
+    case IXI_FEEDFORWARD:
+        feedforward(fw, &m->body.feedforward);
         break;
     default:
         /* Robot-to-host messages have no business arriving here. */

@@ -76,6 +76,8 @@ int ixi_body_length(uint8_t type, unsigned count)
         return 0;
     case IXI_IDENTIFY:
         return 16;
+    case IXI_FEEDFORWARD:
+        return 112;
     case IXI_INFO:
         return 62;
     case IXI_ACK:
@@ -118,6 +120,29 @@ static void pack_identify(const ixi_identify_request *r, uint8_t *body)
     put_u16(body + 6, r->amplitude_units);
     put_u32(body + 8, r->samples);
     put_u32(body + 12, r->seed);
+}
+
+/* FEEDFORWARD's body: four bytes, then num, den, A, B, C, D and the steady state, 4 bytes each. */
+static void pack_feedforward(const ixi_feedforward_request *r, uint8_t *body)
+{
+    int i;
+    body[0] = r->wheel;
+    body[1] = r->flags;
+    body[2] = r->steady_shift;
+    body[3] = r->reserved;
+    for (i = 0; i < 4; ++i) {
+        put_u32(body + 4 + 4 * i, r->num[i]);
+        put_u32(body + 20 + 4 * i, r->den[i]);
+    }
+    for (i = 0; i < 9; ++i) {
+        put_u32(body + 36 + 4 * i, (uint32_t)r->a[i]);
+    }
+    for (i = 0; i < 3; ++i) {
+        put_u32(body + 72 + 4 * i, (uint32_t)r->b[i]);
+        put_u32(body + 84 + 4 * i, (uint32_t)r->c[i]);
+        put_u32(body + 100 + 4 * i, (uint32_t)r->steady[i]);
+    }
+    put_u32(body + 96, (uint32_t)r->d);
 }
 
 static void pack_ident_data(const ixi_ident_data *d, uint8_t *body)
@@ -192,6 +217,9 @@ static size_t pack_body(const ixi_message *m, uint8_t *body)
         break;
     case IXI_IDENT_DATA:
         pack_ident_data(&m->body.ident_data, body);
+        break;
+    case IXI_FEEDFORWARD:
+        pack_feedforward(&m->body.feedforward, body);
         break;
     default: /* STOP, ESTOP, HEARTBEAT: no body */
         break;
@@ -269,6 +297,35 @@ static void unpack_identify(const uint8_t *body, ixi_identify_request *r)
     r->seed = get_u32(body + 12);
 }
 
+/* A u32 read as the int32 of its bits, without implementation-defined conversions. */
+static int32_t get_i32(const uint8_t *at)
+{
+    const uint32_t raw = get_u32(at);
+    return raw < 0x80000000u ? (int32_t)raw : -(int32_t)(0xFFFFFFFFu - raw) - 1;
+}
+
+static void unpack_feedforward(const uint8_t *body, ixi_feedforward_request *r)
+{
+    int i;
+    r->wheel = body[0];
+    r->flags = body[1];
+    r->steady_shift = body[2];
+    r->reserved = body[3];
+    for (i = 0; i < 4; ++i) {
+        r->num[i] = get_u32(body + 4 + 4 * i);
+        r->den[i] = get_u32(body + 20 + 4 * i);
+    }
+    for (i = 0; i < 9; ++i) {
+        r->a[i] = get_i32(body + 36 + 4 * i);
+    }
+    for (i = 0; i < 3; ++i) {
+        r->b[i] = get_i32(body + 72 + 4 * i);
+        r->c[i] = get_i32(body + 84 + 4 * i);
+        r->steady[i] = get_i32(body + 100 + 4 * i);
+    }
+    r->d = get_i32(body + 96);
+}
+
 static void unpack_ident_data(const uint8_t *body, ixi_ident_data *d)
 {
     int i;
@@ -330,6 +387,9 @@ static void unpack_body(uint8_t type, const uint8_t *body, ixi_message *m)
         break;
     case IXI_IDENT_DATA:
         unpack_ident_data(body, &m->body.ident_data);
+        break;
+    case IXI_FEEDFORWARD:
+        unpack_feedforward(body, &m->body.feedforward);
         break;
     default:
         break;

@@ -12,7 +12,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
-/* Version 2: the identification experiment (IDENTIFY, IDENT_DATA, IDENTIFYING, PARAMETER). */
+/* Version 2: the identification experiment (IDENTIFY, IDENT_DATA, IDENTIFYING, PARAMETER),
+ * and a wheel's own feedforward (FEEDFORWARD). */
 #define IXI_PROTOCOL_VERSION 2u
 #define IXI_RATE_HZ 500u
 #define IXI_TELEMETRY_DIVIDER 5u
@@ -43,6 +44,7 @@ enum ixi_type {
     IXI_ESTOP = 0x06,
     IXI_HEARTBEAT = 0x07,
     IXI_IDENTIFY = 0x08,
+    IXI_FEEDFORWARD = 0x09,
     IXI_INFO = 0x41,
     IXI_ACK = 0x42,
     IXI_NAK = 0x43,
@@ -65,7 +67,7 @@ enum ixi_error {
     IXI_E_RUN_ID = 10,
     /* A run longer than IXI_MAX_ENCODED without a delimiter; answered as CRC on the wire. */
     IXI_E_OVERSIZE = 11,
-    /* A command's parameter outside its range (IDENTIFY). */
+    /* A command's parameter outside its range (IDENTIFY, FEEDFORWARD). */
     IXI_E_PARAMETER = 12
 };
 
@@ -134,6 +136,24 @@ typedef struct ixi_identify_request {
     uint32_t seed;            /* the xorshift32 seed, non-zero */
 } ixi_identify_request;
 
+/* FEEDFORWARD: a wheel's own feedforward (docs/protocol.md, "FEEDFORWARD"): F(s) as float32
+ * bits (the Python reference runs it; here only checked), and F(z) in this core's fixed point
+ * (design.h), computed by the host from the same float32 values. */
+#define IXI_FEEDFORWARD_NOMINAL 0x01u /* flags bit 0: the nominal feedforward again */
+typedef struct ixi_feedforward_request {
+    uint8_t wheel;        /* 0-5 */
+    uint8_t flags;        /* IXI_FEEDFORWARD_NOMINAL, or 0 */
+    uint8_t steady_shift; /* the steady state's mantissas are of 2^-steady_shift, 1-62 */
+    uint8_t reserved;     /* 0 */
+    uint32_t num[4];      /* F(s) = num/den, descending powers of s, float32 bits */
+    uint32_t den[4];      /* den[0] != 0: third order */
+    int32_t a[9];         /* A, row by row, Q30 */
+    int32_t b[3];         /* mantissas of 2^-IXI_B_SHIFT */
+    int32_t c[3];         /* mantissas of 2^-IXI_C_SHIFT */
+    int32_t d;            /* mantissa of 2^-IXI_D_SHIFT */
+    int32_t steady[3];    /* (I - A)^-1 B per Q15 unit, mantissas of 2^-steady_shift */
+} ixi_feedforward_request;
+
 /* IDENT_DATA: five samples of an experiment, each n, e of the six wheels, u of the six. */
 typedef struct ixi_ident_data {
     uint16_t run_id;
@@ -160,6 +180,7 @@ typedef struct ixi_message {
         ixi_telemetry telemetry;             /* TELEMETRY */
         ixi_identify_request identify;       /* IDENTIFY */
         ixi_ident_data ident_data;           /* IDENT_DATA */
+        ixi_feedforward_request feedforward; /* FEEDFORWARD */
     } body;
 } ixi_message;
 

@@ -133,7 +133,7 @@ void ixi_fw_telemetry(const ixi_firmware *fw, ixi_message *m)
     t->underruns = fw->run.underruns;
     t->crc_errors = fw->crc_errors;
     t->saturated = fw->loop_out.saturated;
-    t->flags = 0;
+    t->flags = fw->loop.installed_mask; /* bit w: wheel w runs a host's feedforward */
     for (w = 0; w < IXI_WHEELS; ++w) {
         const int64_t offset = (int64_t)fw->loop_out.offset_q26[w] * IXI_UNITS_PER_STEP;
         const int64_t measured = (int64_t)fw->counts[w] * IXI_UNITS_PER_STEP +

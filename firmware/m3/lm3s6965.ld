@@ -12,7 +12,9 @@ MEMORY
 }
 
 _estack = ORIGIN(SRAM) + LENGTH(SRAM);
-_stack_bytes = 4K; /* checked below: .bss + .data leave at least this much */
+_stack_bytes = 3K; /* checked below: .bss + .data leave at least this much (a sample needs
+                      * at most 2 KB: tests/firmware/test_build.py; 3 KB since FEEDFORWARD's
+                      * designs grew the four firmware objects of the bench and the replay) */
 
 ENTRY(ixi_reset)
 

@@ -11,6 +11,7 @@ from studio.robot.messages import (
     Ack,
     Begin,
     EStop,
+    Feedforward,
     Heartbeat,
     Hello,
     IdentData,
@@ -76,6 +77,8 @@ def pack_body(message: Message) -> bytes:
                 )
             case IdentData():
                 return _ident_data_body(message)
+            case Feedforward():
+                return _feedforward_body(message)
             case Ack():
                 return Ack.LAYOUT.pack(
                     message.acked_type, message.run_id, message.next_seq, message.buffer_level
@@ -124,6 +127,21 @@ def _ident_data_body(message: IdentData) -> bytes:
     return IdentData.LAYOUT.pack(message.run_id, message.first_sample) + IdentData.SAMPLES.pack(
         *values
     )
+
+
+def _feedforward_body(m: Feedforward) -> bytes:
+    """FEEDFORWARD's fields in order: four bytes, num, den, A, B, C, D, the steady state."""
+    sizes = (len(m.num), len(m.den), len(m.a), len(m.b), len(m.c), len(m.steady))
+    if sizes != (4, 4, 9, 3, 3, 3):
+        raise ProtocolError(f"FEEDFORWARD: num, den, a, b, c, steady of {sizes} values, "
+                            "a frame carries (4, 4, 9, 3, 3, 3)")  # fmt: skip
+    try:
+        return Feedforward.LAYOUT.pack(
+            m.wheel, m.flags, m.steady_shift, m.reserved, *m.num, *m.den, *m.a, *m.b, *m.c,
+            m.d, *m.steady,
+        )  # fmt: skip
+    except OverflowError as error:  # a float beyond float32's range
+        raise ProtocolError(f"FEEDFORWARD: {error}") from None
 
 
 def _firmware_bytes(text: str) -> bytes:
@@ -198,6 +216,10 @@ def unpack_body(cls: type[Message], body: bytes) -> Message:
             reference=_six(fields[17:23]),
             duty=_six(fields[23:29]),
         )
+    if cls is Feedforward:
+        f = fields
+        return Feedforward(f[0], f[1], f[2], f[3], f[4:8], f[8:12], f[12:21], f[21:24], f[24:27],
+                           f[27], f[28:31])  # fmt: skip
     # The remaining layouts list their fields in the dataclasses' order.
     return cls(*fields)
 

@@ -14,8 +14,9 @@ from collections import deque
 import numpy as np
 import numpy.typing as npt
 
-from engine.control import LoopOptions, LoopStep, WheelLoop, quantize
+from engine.control import FeedforwardModel, LoopOptions, LoopStep, WheelLoop, quantize
 from engine.geometry import N_WHEELS
+from studio.robot.feedforward import feedforward_valid, installed_model, nominal_differenced
 from studio.robot.firmware_config import (
     CAPTURE_TICKS_PER_SAMPLE,
     STOP_TICKS,
@@ -31,6 +32,7 @@ from studio.robot.messages import (
     Begin,
     ErrorCode,
     EStop,
+    Feedforward,
     Heartbeat,
     Hello,
     IdentData,
@@ -73,6 +75,8 @@ class Firmware:
         )
         self._limits_rad = (low, high)
         angles = np.array(initial_angles_rad, dtype=np.float64).reshape(N_WHEELS)
+        # Each wheel's feedforward installed by FEEDFORWARD (None: the nominal), in RAM.
+        self._feedforwards: list[FeedforwardModel | None] = [None] * N_WHEELS
         self._loop: WheelLoop
         self._reference: FloatArray
         """The loop's reference: the setpoint executing, the stop ramp, or the hold."""
@@ -126,6 +130,8 @@ class Firmware:
                 return [self._ack(MessageType.ESTOP)]
             case Identify():
                 return [self._identify(message)]
+            case Feedforward():
+                return [self._feedforward(message)]
         # Robot-to-host messages have no business arriving here.
         return [self._nak(int(message.TYPE), ErrorCode.MALFORMED)]
 
@@ -216,6 +222,17 @@ class Firmware:
         self.state = State.IDENTIFYING
         self.error = ErrorCode.NONE
         return self._ack(MessageType.IDENTIFY)
+
+    def _feedforward(self, message: Feedforward) -> Ack | Nak:
+        kind = int(MessageType.FEEDFORWARD)
+        if self.state not in (State.IDLE, State.HOLDING, State.ESTOPPED):
+            return self._nak(kind, ErrorCode.BAD_STATE)
+        if not feedforward_valid(message, nominal_differenced(self.config.plant)):
+            return self._nak(kind, ErrorCode.PARAMETER)
+        self._feedforwards[message.wheel] = installed_model(message)
+        if self._clamped is None:  # else BEGIN or IDENTIFY restarts it, after the e-stop
+            self._restart_loop(self.angles_rad)
+        return self._ack(MessageType.FEEDFORWARD)
 
     def _end_identification(self) -> None:
         """The normal loop again, at rest where the experiment left the wheels."""
@@ -317,8 +334,9 @@ class Firmware:
         )
         telemetry = None
         if self.tick % TELEMETRY_DIVIDER == 0:
+            flags = sum(1 << w for w, m in enumerate(self._feedforwards) if m is not None)
             telemetry = telemetry_of(record, run, self.state, self.error, len(self._queue),
-                                     self.crc_errors)  # fmt: skip
+                                     self.crc_errors, flags)  # fmt: skip
         if identification is not None and identification.done:
             self._end_identification()
         self._last = record
@@ -349,6 +367,7 @@ class Firmware:
                 pole_scale=self.config.pole_scale,
                 dead_band_pct=self.config.dead_band_pct or 0.0,
                 capture_ticks_per_sample=CAPTURE_TICKS_PER_SAMPLE,
+                feedforward_models=tuple(self._feedforwards),
             ),
             initial_angles=angles,
         )

@@ -40,8 +40,10 @@ def telemetry_of(
     error: ErrorCode,
     buffer_level: int,
     crc_errors: int,
+    flags: int = 0,
 ) -> Telemetry:
-    """The TELEMETRY of the tick `record`, the firmware in `state` after it."""
+    """The TELEMETRY of the tick `record`, the firmware in `state` after it; `flags` bit w:
+    wheel w runs a feedforward the host installed."""
     step = record.step
     bits = sum(1 << i for i in range(N_WHEELS) if step.saturated[i])
     return Telemetry(
@@ -55,7 +57,7 @@ def telemetry_of(
         underruns=run.underruns & 0xFFFF,
         crc_errors=crc_errors & 0xFFFF,
         saturated=bits,
-        flags=0,
+        flags=flags,
         measured=_units(step.measured / SETPOINT_UNIT_RAD),
         reference=_units(record.reference_rad / SETPOINT_UNIT_RAD),
         duty=_units(step.duty / DUTY_UNIT_PCT),

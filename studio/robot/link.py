@@ -21,6 +21,7 @@ import numpy as np
 import numpy.typing as npt
 import serial
 
+from engine.control import FeedforwardModel, RobotModel
 from engine.geometry import Geometry
 from engine.identification.record import Experiment
 from engine.motion import Motion
@@ -33,8 +34,9 @@ from studio.robot.errors import (
     PortError,
     RobotError,
 )
+from studio.robot.feedforward import FeedforwardRequest, feedforward_message
 from studio.robot.identify import Identification, Progress, identify_message
-from studio.robot.link_io import READ_TIMEOUT_S, LinkIO
+from studio.robot.link_io import COMMAND_ATTEMPTS, COMMAND_RETRY_S, READ_TIMEOUT_S, LinkIO
 from studio.robot.messages import (
     Begin,
     EStop,
@@ -340,6 +342,33 @@ class RobotLink(LinkIO):
             with self._lock:
                 if self._identification is identification:
                     self._identification = None
+
+    # --- feedforward ------------------------------------------------------------------------
+
+    def set_feedforward(
+        self, wheel: int, model: FeedforwardModel | None, plant_name: str | None = None
+    ) -> None:
+        """Wheel `wheel` runs `model` (None: the nominal one) until power-off, once the robot
+        acknowledges FEEDFORWARD; `FeedforwardError` for a model that cannot go (checked
+        against `plant_name`'s loop where given) or its refusal; `RobotError` if it is busy."""
+        message = feedforward_message(wheel, model, plant_name)
+        self._idle_robot()
+        with self._lock:
+            self._feedforward = request = FeedforwardRequest(message)
+            self._command(message, time.monotonic())
+        try:
+            request.wait(COMMAND_ATTEMPTS * COMMAND_RETRY_S + 0.2)
+        finally:
+            with self._lock:
+                self._feedforward = None
+                self._commands.pop(MessageType.FEEDFORWARD, None)
+
+    def install_calibration(self, robot: RobotModel) -> None:
+        """Every wheel runs `robot`'s own feedforward (the nominal one where it has none)."""
+        models = [w.feedforward for w in robot.wheels]
+        if all(feedforward_message(w, m, robot.plant) for w, m in enumerate(models)):
+            for wheel, model in enumerate(models):  # each checked above, before any goes
+                self.set_feedforward(wheel, model, robot.plant)
 
     # --- stopping ---------------------------------------------------------------------------
 

@@ -11,6 +11,7 @@ import serial
 
 from studio.listeners import Listeners
 from studio.robot.errors import IdentifyError, LinkLostError
+from studio.robot.feedforward import FeedforwardError, FeedforwardRequest
 from studio.robot.identify import Identification
 from studio.robot.messages import (
     Ack,
@@ -40,7 +41,8 @@ HEARTBEAT_INTERVAL_S = 0.04
 """Send a heartbeat when nothing else went out for this long: the robot's watchdog (100 ms)
 then needs two of them in a row lost before it stops."""
 COMMAND_RETRY_S = 0.03
-"""BEGIN, START, STOP, ESTOP and IDENTIFY are sent again until acknowledged, this often..."""
+"""BEGIN, START, STOP, ESTOP, IDENTIFY and FEEDFORWARD are sent again until acknowledged,
+this often..."""
 COMMAND_ATTEMPTS = 8
 """...this many times (240 ms); then the run fails."""
 READ_TIMEOUT_S = 0.002
@@ -84,6 +86,7 @@ class LinkIO:
         self._stream: Stream | None = None
         self._playback: Playback | None = None
         self._identification: Identification | None = None
+        self._feedforward: FeedforwardRequest | None = None
         self._bytes_out = self._bytes_in = self._frames_out = self._frames_in = 0
         self._bad_in = 0
 
@@ -177,6 +180,8 @@ class LinkIO:
             or ack.run_id == getattr(command.message, "run_id", None)
         ):
             del self._commands[command.message.TYPE]
+        if kind == MessageType.FEEDFORWARD and self._feedforward is not None:
+            self._feedforward.acknowledged()
         identification = self._identification
         if identification is not None and kind is not None:
             if kind == MessageType.IDENTIFY and ack.run_id == identification.run_id:
@@ -194,6 +199,9 @@ class LinkIO:
         self._check_done()
 
     def _on_nak(self, nak: Nak, now: float) -> None:
+        if nak.refused_type == MessageType.FEEDFORWARD and self._feedforward is not None:
+            self._commands.pop(MessageType.FEEDFORWARD, None)
+            self._feedforward.on_nak(nak)
         identification = self._identification
         if identification is not None and nak.refused_type == MessageType.IDENTIFY:
             self._commands.pop(MessageType.IDENTIFY, None)
@@ -228,6 +236,8 @@ class LinkIO:
                 self._fail_stream(Outcome.FAULT, reason, now)
                 if self._identification is not None:
                     self._identification.fail(IdentifyError(reason))
+                if self._feedforward is not None and kind == MessageType.FEEDFORWARD:
+                    self._feedforward.fail(FeedforwardError(reason))
                 continue
             command.attempts += 1
             command.sent_s = now
@@ -277,6 +287,8 @@ class LinkIO:
             self._fail_stream(Outcome.LINK_LOST, reason, time.monotonic())
             if self._identification is not None:
                 self._identification.fail(LinkLostError(reason))
+            if self._feedforward is not None:
+                self._feedforward.fail(LinkLostError(reason))
         # Reported through `lost` and the run's result; the log is for a service's operators.
         _log.info("%s", reason)
 

@@ -38,6 +38,7 @@ class MessageType(IntEnum):
     ESTOP = 0x06
     HEARTBEAT = 0x07
     IDENTIFY = 0x08
+    FEEDFORWARD = 0x09
     INFO = 0x41
     ACK = 0x42
     NAK = 0x43
@@ -73,7 +74,8 @@ class ErrorCode(IntEnum):
     """More bytes than the longest frame before a delimiter (host side only: never NAKed)."""
     PARAMETER = 12
     """A command's parameter is outside its range (IDENTIFY: wheel, flags, gain, amplitude,
-    samples, seed)."""
+    samples, seed; FEEDFORWARD: wheel, flags, a model not finite, unstable or out of the
+    fixed-point range)."""
 
 
 class State(IntEnum):
@@ -236,6 +238,42 @@ class Identify:
     """The noise generator's seed (xorshift32), non-zero."""
 
 
+FEEDFORWARD_NOMINAL = 0x01
+"""`Feedforward.flags` bit 0: restore the nominal feedforward (the rest of the body ignored)."""
+
+
+@dataclass(frozen=True)
+class Feedforward:
+    """Host → robot: wheel `wheel` runs this feedforward from now on (until power-off), or the
+    nominal one again (`flags` `FEEDFORWARD_NOMINAL`). The continuous F(s) as float32 (the
+    Python reference runs it) and its discrete form in the C core's fixed point
+    (`studio.robot.fixed_point`, computed on the host from the same float32 values)."""
+
+    TYPE: ClassVar[MessageType] = MessageType.FEEDFORWARD
+    LAYOUT: ClassVar[struct.Struct] = struct.Struct("<BBBB4f4f9i3i3ii3i")
+    wheel: int
+    flags: int
+    """Bit 0 `FEEDFORWARD_NOMINAL`; the others 0."""
+    steady_shift: int
+    """The steady state's mantissas are of 2^-steady_shift per Q15 unit, 1 … 62."""
+    reserved: int
+    """0."""
+    num: tuple[float, ...]
+    """(4,) F(s)'s numerator, descending powers of s, duty % per rad (float32)."""
+    den: tuple[float, ...]
+    """(4,) its denominator, den[0] ≠ 0: third order."""
+    a: tuple[int, ...]
+    """(9,) F(z)'s balanced A, row by row, Q30."""
+    b: tuple[int, ...]
+    """(3,) B mantissas (2^-32), states in the design's LSB per Q15 unit."""
+    c: tuple[int, ...]
+    """(3,) C mantissas (2^-13), 2^-32 % per state LSB."""
+    d: int
+    """D mantissa (2^-15), 2^-32 % per Q15 unit."""
+    steady: tuple[int, ...]
+    """(3,) the state at rest under a unit input, (I − A)⁻¹ B."""
+
+
 @dataclass(frozen=True)
 class Ack:
     """Robot → host: the frame of type `acked_type` was taken."""
@@ -288,7 +326,7 @@ class Telemetry:
     saturated: int
     """Bit i set: wheel i's duty saturated at this tick."""
     flags: int
-    """Reserved, 0."""
+    """Bit i set: wheel i runs a feedforward the host installed (FEEDFORWARD), not the nominal."""
     measured: tuple[int, int, int, int, int, int]
     """What the controller saw, wire units (`SETPOINT_UNIT_RAD`)."""
     reference: tuple[int, int, int, int, int, int]
@@ -339,14 +377,14 @@ class IdentData:
 
 
 Message = (
-    Hello | Info | Begin | Setpoints | Start | Stop | EStop | Heartbeat | Identify | Ack | Nak
-    | Telemetry | IdentData
+    Hello | Info | Begin | Setpoints | Start | Stop | EStop | Heartbeat | Identify | Feedforward
+    | Ack | Nak | Telemetry | IdentData
 )  # fmt: skip
 """Every message of the protocol."""
 
 MESSAGE_CLASSES: dict[int, type[Message]] = {
     int(cls.TYPE): cls
-    for cls in (Hello, Info, Begin, Setpoints, Start, Stop, EStop, Heartbeat, Identify, Ack, Nak,
-                Telemetry, IdentData)
+    for cls in (Hello, Info, Begin, Setpoints, Start, Stop, EStop, Heartbeat, Identify,
+                Feedforward, Ack, Nak, Telemetry, IdentData)
 }  # fmt: skip
 """Each message class by its type byte."""

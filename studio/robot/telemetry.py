@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -34,6 +34,8 @@ class TelemetrySample:
     """(6,) what its loop ran towards."""
     duty_pct: FloatArray
     saturated: BoolArray
+    own_feedforward: BoolArray = field(default_factory=lambda: np.zeros(6, dtype=np.bool_))
+    """(6,) wheel w runs a feedforward the host installed (FEEDFORWARD), not the nominal."""
 
     @classmethod
     def of(cls, frame: Telemetry, received_s: float) -> TelemetrySample:
@@ -52,6 +54,7 @@ class TelemetrySample:
             reference_rad=frame.reference_rad(),
             duty_pct=frame.duty_pct(),
             saturated=np.array([bool(frame.saturated >> i & 1) for i in range(6)]),
+            own_feedforward=np.array([bool(frame.flags >> i & 1) for i in range(6)]),
         )
 
 

@@ -4,6 +4,7 @@ frames and noise; and `c_message`, a Python message as the C core's `ixi_message
 from __future__ import annotations
 
 import itertools
+import struct
 
 from cobs import cobs
 from hypothesis import strategies as st
@@ -13,6 +14,7 @@ from studio.robot.messages import (
     Ack,
     Begin,
     EStop,
+    Feedforward,
     Heartbeat,
     Hello,
     IdentData,
@@ -32,6 +34,7 @@ u8 = st.integers(0, 0xFF)
 u16 = st.integers(0, 0xFFFF)
 u32 = st.integers(0, 0xFFFF_FFFF)
 i16 = st.integers(-0x8000, 0x7FFF)
+i32 = st.integers(-(2**31), 2**31 - 1)
 six = st.tuples(i16, i16, i16, i16, i16, i16)
 thirty = st.lists(i16, min_size=30, max_size=30).map(tuple)
 ascii_id = st.text(st.characters(min_codepoint=1, max_codepoint=127), max_size=16)
@@ -58,6 +61,24 @@ messages: st.SearchStrategy[Message] = st.one_of(
     st.builds(Nak, u8, u8, u16, u32, u16),
     st.builds(Telemetry, u32, u16, u8, u8, u32, u32, u16, u16, u16, u8, u8, six, six, six),
     st.builds(Identify, u16, u8, u8, u16, u16, u32, u32),
+    st.builds(
+        lambda h, floats, ints: Feedforward(
+            h[0],
+            h[1],
+            h[2],
+            h[3],
+            floats[:4],
+            floats[4:],
+            ints[:9],
+            ints[9:12],
+            ints[12:15],
+            ints[15],
+            ints[16:],
+        ),
+        st.tuples(u8, u8, u8, u8),
+        st.lists(st.floats(width=32, allow_nan=False), min_size=8, max_size=8).map(tuple),
+        st.lists(i32, min_size=19, max_size=19).map(tuple),
+    ),
     st.builds(IdentData, u16, u32, st.tuples(i16, i16, i16, i16, i16), thirty, thirty),
 )
 
@@ -172,6 +193,8 @@ def c_message(message: Message) -> CMessage:
             for name in ("run_id", "wheel", "flags", "kp_units", "amplitude_units", "samples",
                          "seed"):  # fmt: skip
                 setattr(i, name, getattr(message, name))
+        case Feedforward():
+            _feedforward(m, message)
         case IdentData():
             d = body.ident_data
             d.run_id, d.first_sample = message.run_id, message.first_sample
@@ -180,6 +203,14 @@ def c_message(message: Message) -> CMessage:
                 d.error[k][:] = list(message.error[6 * k : 6 * k + 6])
                 d.duty[k][:] = list(message.duty[6 * k : 6 * k + 6])
     return m
+
+
+def _feedforward(m: CMessage, f: Feedforward) -> None:
+    c = m.body.feedforward
+    c.wheel, c.flags, c.steady_shift, c.reserved = f.wheel, f.flags, f.steady_shift, f.reserved
+    c.num[:] = list(struct.unpack("<4I", struct.pack("<4f", *f.num)))
+    c.den[:] = list(struct.unpack("<4I", struct.pack("<4f", *f.den)))
+    c.a[:], c.b[:], c.c[:], c.d, c.steady[:] = list(f.a), list(f.b), list(f.c), f.d, list(f.steady)
 
 
 def _telemetry(m: CMessage, t: Telemetry) -> None:

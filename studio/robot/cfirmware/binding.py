@@ -167,6 +167,22 @@ class _IdentData(ctypes.Structure):
     ]
 
 
+class _Feedforward(ctypes.Structure):
+    _fields_ = [
+        ("wheel", ctypes.c_uint8),
+        ("flags", ctypes.c_uint8),
+        ("steady_shift", ctypes.c_uint8),
+        ("reserved", ctypes.c_uint8),
+        ("num", ctypes.c_uint32 * 4),
+        ("den", ctypes.c_uint32 * 4),
+        ("a", ctypes.c_int32 * 9),
+        ("b", ctypes.c_int32 * 3),
+        ("c", ctypes.c_int32 * 3),
+        ("d", ctypes.c_int32),
+        ("steady", ctypes.c_int32 * 3),
+    ]
+
+
 class _Body(ctypes.Union):
     _fields_ = [
         ("nonce", ctypes.c_uint32),
@@ -178,6 +194,7 @@ class _Body(ctypes.Union):
         ("telemetry", _Telemetry),
         ("identify", _Identify),
         ("ident_data", _IdentData),
+        ("feedforward", _Feedforward),
     ]
 
 
