@@ -11,8 +11,8 @@ feedforward on the thesis's circle, and calibrated previews held against twins e
    feedback only, with the nominal feedforward (7.4) and with each wheel's refitted one.
 3. Every library motion is played on a twin of the robot (the C firmware over TCP, its log
    read back: `studio.robot.twin_log`) and reviewed on the nominal model and on the
-   calibration. The twin runs the firmware's own (nominal) feedforward, so the calibrated
-   review does too: the calibration's plant, without its refitted feedforward.
+   calibration: its plant and the feedforwards installed on the twin (its refits, where the
+   firmware's fixed point takes them: `studio.robot.feedforward`), as the studio does.
 Prints markdown tables; takes about a minute a seed for part 3 (the twin runs in real time).
 """
 
@@ -41,6 +41,7 @@ from engine.kinematics import inverse
 from engine.motion import CONTROL_RATE_HZ
 from engine.review import review
 from studio.motion_file import load_motion
+from studio.robot.feedforward import installable
 from studio.robot.firmware_config import FirmwareConfig, with_robot
 from studio.robot.link import RobotLink
 from studio.robot.twin import FirmwareKind, Twin, TwinConfig
@@ -71,12 +72,6 @@ def circle_rms(robot: RobotModel, feedforward: bool, own: bool) -> np.ndarray:
     settled = slice(int(CONTROL_RATE_HZ), None)
     rms: np.ndarray = np.sqrt(np.mean((sim.angles - refs)[settled] ** 2, axis=0))
     return rms
-
-
-def without_feedforwards(robot: RobotModel) -> RobotModel:
-    """The robot's plant with the firmware's own (nominal) feedforward on every wheel."""
-    wheels = tuple(dataclasses.replace(w, feedforward=None) for w in robot.wheels)
-    return dataclasses.replace(robot, wheels=wheels)
 
 
 def recovery(seeds: list[int], averages: int) -> dict[int, RobotModel]:
@@ -151,7 +146,9 @@ def twin_table(calibrated: dict[int, RobotModel], firmware_kind: FirmwareKind = 
     worst_nominal = worst_calibrated = 0.0
     for seed, model in calibrated.items():
         truth = random_robot(seed)
-        calibration = without_feedforwards(model)
+        calibration, refused = installable(model)
+        for line in refused:
+            print(f"<!-- robot {seed}: {line} -->")
         with tempfile.TemporaryDirectory() as folder:
             log = Path(folder) / "twin.jsonl"
             firmware = with_robot(FirmwareConfig(firmware_id=f"ixi-twin-s{seed}"), truth)
@@ -160,6 +157,7 @@ def twin_table(calibrated: dict[int, RobotModel], firmware_kind: FirmwareKind = 
                 # A loaded machine may starve the host for 150 ms; the figures are not about that.
                 link = RobotLink(twin.start_tcp(), geometry, link_timeout_s=2.0)
                 link.connect()
+                link.install_calibration(calibration)
                 try:
                     for path in sorted(LIBRARY.glob("*.json")):
                         motion = load_motion(path)

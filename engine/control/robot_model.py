@@ -9,6 +9,7 @@ one; a calibration carries one; the review runs the loop on one (docs/identifica
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -92,6 +93,12 @@ class RobotModel:
     def feedforwards(self) -> tuple[FeedforwardModel | None, ...] | None:
         models = tuple(w.feedforward for w in self.wheels)
         return None if all(m is None for m in models) else models
+
+    def without_feedforwards(self) -> RobotModel:
+        """This robot's plant with the nominal feedforward on every wheel: what a robot runs
+        until its own feedforwards are installed (`studio.robot.feedforward`)."""
+        wheels = tuple(dataclasses.replace(w, feedforward=None) for w in self.wheels)
+        return dataclasses.replace(self, wheels=wheels)
 
     def loop_options(self, **overrides: Any) -> LoopOptions:
         """The loop on this robot's wheels (with its feedforwards where it has them)."""

@@ -14,7 +14,7 @@ from typing import Any
 import click
 import numpy as np
 
-from engine.control import DEFAULT_PLANT, ENCODER_STEP_RAD, PLANTS
+from engine.control import DEFAULT_PLANT, ENCODER_STEP_RAD, PLANTS, RobotModel
 from engine.control.robot_margins import robot_margins
 from engine.errors import IdentificationError
 from engine.identification.design import DEFAULT_AVERAGES, ExperimentDesign, design_experiment
@@ -26,6 +26,7 @@ from engine.review import review
 from studio.cli.common import CliError, emit_json, freeze_garbage, geometry_of
 from studio.cli.robot import EXIT_INTERRUPTED, EXIT_NOT_COMPLETED, resolved_port
 from studio.robot.errors import IdentifyError, LinkLostError
+from studio.robot.feedforward import FeedforwardError, installable
 from studio.robot.link import LINK_TIMEOUT_S, RobotLink
 from studio.robot.stream import Outcome
 from studio.robot_file import (
@@ -71,6 +72,11 @@ RGA_BAND_HZ = 10.0
 )
 @click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
 @click.option(
+    "--no-install",
+    is_flag=True,
+    help="Do not send the refitted feedforwards to the robot (it keeps the nominal ones).",
+)
+@click.option(
     "--averages",
     type=click.IntRange(1, 1000),
     default=DEFAULT_AVERAGES,
@@ -107,6 +113,7 @@ def identify_command(
     calibrations_dir: Path | None,
     plot_dir: Path | None,
     as_json: bool,
+    no_install: bool,
     averages: int,
     amplitude_pct: float | None,
     seed: int,
@@ -134,7 +141,15 @@ def identify_command(
         with _StoppingOnInterrupt(link, interrupted):
             _go_home(link, geometry)
             experiments = _experiments(link, design, chosen, quiet=as_json)
-    except (IdentifyError, LinkLostError) as error:
+        result = identify(experiments, plant)
+        robot = result.robot_model(name=identity.firmware_id)
+        installed: list[str] = ["not sent (--no-install)"]
+        if not no_install:
+            ready, refused = installable(robot)
+            link.install_calibration(ready)
+            own = sum(w.feedforward is not None for w in ready.wheels)
+            installed = [f"the robot runs its own feedforward on {own} of 6 wheels", *refused]
+    except (IdentifyError, LinkLostError, FeedforwardError) as error:
         if interrupted.is_set():
             click.echo("ixi-studio: stopped", err=True)
             ctx.exit(EXIT_INTERRUPTED)
@@ -143,8 +158,8 @@ def identify_command(
         return
     finally:
         link.close()
-    result = identify(experiments, plant)
-    entry = _calibrated(result, identity, design, chosen, out_path, calibrations_dir)
+    entry = _calibrated(result, robot, identity, design, chosen, out_path, calibrations_dir)
+    entry["feedforward"] = installed
     if plot_dir is not None:
         from studio.identification_plot import plot_identification  # matplotlib when asked
 
@@ -157,14 +172,14 @@ def identify_command(
 
 def _calibrated(
     result: Identification,
+    robot: RobotModel,
     identity: Identity,
     design: ExperimentDesign,
     chosen: list[int],
     out_path: Path | None,
     calibrations_dir: Path | None,
 ) -> dict[str, Any]:
-    """Write the calibration of `result`; what the command reports of it."""
-    robot = result.robot_model(name=identity.firmware_id)
+    """Write the calibration of `result` (its `robot`); what the command reports of it."""
     margins = robot_margins(robot)
     fits = [_figures(result, w, margins[w].margins) for w in range(6)]
     now = datetime.datetime.now(datetime.UTC).replace(microsecond=0).isoformat()
@@ -347,4 +362,6 @@ def _print(entry: dict[str, Any]) -> None:
         )
     for warning in entry["warnings"]:
         click.echo(f"  warning: {warning}")
+    for line in entry["feedforward"]:
+        click.echo(f"feedforward: {line}")
     click.echo(f"calibration: {entry['calibration']}")

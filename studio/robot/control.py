@@ -121,7 +121,9 @@ class RobotControl:
         self._snapshot: Snapshot | None = None
         self._error: str | None = None
         self._subscribers: Listeners[TelemetrySample] = Listeners()
-        self.calibration = CalibrationChoice(studio, calibrations)
+        self.calibration = CalibrationChoice(
+            studio, calibrations, lambda robot: self._command("install", robot)
+        )
         """Which calibration the studio's reviews run on: the connected robot's."""
 
     # --- the app's lifespan ----------------------------------------------------------------

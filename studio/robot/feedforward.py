@@ -10,11 +10,12 @@ docs/protocol.md, "FEEDFORWARD".
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 
 import numpy as np
 
-from engine.control import ControlError, FeedforwardModel, plant
+from engine.control import ControlError, FeedforwardModel, RobotModel, plant
 from engine.geometry import N_WHEELS
 from studio.robot.errors import RobotError
 from studio.robot.fixed_point import MANTISSA_LIMIT, FixedPointError, fixed_feedforward
@@ -82,6 +83,21 @@ def feedforward_message(
         wheel, 0, fixed.steady_shift, 0, single.num, single.den,
         tuple(v for row in f.a for v in row), f.b, f.c, f.d, fixed.steady,
     )  # fmt: skip
+
+
+def installable(robot: RobotModel) -> tuple[RobotModel, tuple[str, ...]]:
+    """`robot` with the feedforwards a robot can take (the nominal one on the other wheels),
+    and why each other wheel keeps the nominal one, in words."""
+    wheels, refused = [], []
+    for index, wheel in enumerate(robot.wheels):
+        if wheel.feedforward is not None:
+            try:
+                feedforward_message(index, wheel.feedforward, robot.plant)
+            except FeedforwardError as error:
+                refused.append(f"wheel {index} keeps the nominal feedforward: {error}")
+                wheel = dataclasses.replace(wheel, feedforward=None)
+        wheels.append(wheel)
+    return dataclasses.replace(robot, wheels=tuple(wheels)), tuple(refused)
 
 
 def nominal_differenced(plant_name: str) -> bool:

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from typing import Any
 
+from engine.control import RobotModel
 from engine.geometry import Geometry
 from engine.motion import Motion
 from engine.review import Review
@@ -106,6 +107,7 @@ class RobotChild:
             "play": self.play,
             "stop": self.stop,
             "estop": self.estop,
+            "install": self.install,
             "close": self.close,
             "modules": _modules,
         }
@@ -184,6 +186,11 @@ class RobotChild:
         playback = self._require().play(motion, motion_review)
         with self._lock:
             self._playback = playback
+        return self.snapshot()
+
+    def install(self, robot: RobotModel) -> Snapshot:
+        """The robot's wheels run ``robot``'s feedforwards (`RobotLink.install_calibration`)."""
+        self._require().install_calibration(robot)
         return self.snapshot()
 
     def stop(self) -> Snapshot:

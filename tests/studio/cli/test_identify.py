@@ -53,6 +53,7 @@ def test_identify_measures_the_twins_robot_and_writes_its_calibration(tmp_path: 
     assert report["robot"] == f"ixi-twin-s{SEED}"
     assert report["calibration"] == str(out)
     assert [w["wheel"] for w in report["wheels"]] == list(WHEELS)
+    assert report["feedforward"][0].startswith("the robot runs its own feedforward on")
     truth = random_robot(SEED)
     calibration = load_robot_file(out)
     assert calibration.identity is not None

@@ -50,3 +50,44 @@ def test_a_calibration_for_another_profile_is_not_used(tmp_path: Path) -> None:
     choice = CalibrationChoice(studio, folder)
     choice.robot_connected("ixi-0042")
     assert studio.robot is None and choice.path is None
+
+
+def test_the_connected_robot_runs_its_calibrations_feedforwards_and_the_previews_too(
+    tmp_path: Path,
+) -> None:
+    """The embedded twin (firmware id ixi-twin/1) has a calibration with its own feedforward
+    on wheel 2: the service installs it on the robot, whose telemetry then says so, and the
+    previews switch from the robot's nominal feedforward to it."""
+    import dataclasses
+
+    import numpy as np
+
+    from engine.control import FeedforwardModel, nominal_robot, plant
+    from studio.robot.control import TWIN, RobotControl
+    from studio.robot.firmware import FirmwareConfig
+    from studio.robot.twin import TwinConfig
+    from tests.studio.patience import PATIENT_LINK_TIMEOUT_S, PATIENT_WATCHDOG_TICKS, until
+
+    studio = Studio(tmp_path / "library")
+    folder = tmp_path / "calibrations"
+    inverse = plant("integrating", pole_scale=0.8).inverse
+    own = FeedforwardModel(tuple(np.ravel(inverse.num)), tuple(np.ravel(inverse.den)))
+    wheels = list(nominal_robot().wheels)
+    wheels[2] = dataclasses.replace(wheels[2], pole_scale=0.8, feedforward=own)
+    robot = dataclasses.replace(nominal_robot(), wheels=tuple(wheels), name="ixi-twin/1")
+    identity = Identity(firmware_id="ixi-twin/1", fingerprint=studio.fingerprint)
+    save_robot_file(RobotFile.of(robot, identity=identity), calibration_path(folder, identity))
+    twin = TwinConfig(firmware=FirmwareConfig(watchdog_ticks=PATIENT_WATCHDOG_TICKS))
+    control = RobotControl(
+        studio, TWIN, link_timeout_s=PATIENT_LINK_TIMEOUT_S, twin_config=twin,
+        calibrations=folder,
+    )  # fmt: skip
+    control.start()
+    try:
+        until(lambda: "own feedforward on 1 of 6" in (control.summary()["calibration"] or ""))
+        assert studio.robot is not None and studio.robot.wheels[2].feedforward == own
+        until(lambda: (s := control.status().sample) is not None and s.own_feedforward[2])
+        sample = control.status().sample
+        assert sample is not None and not sample.own_feedforward[0]
+    finally:
+        control.close()
