@@ -94,7 +94,9 @@ def installable(robot: RobotModel) -> tuple[RobotModel, tuple[str, ...]]:
             try:
                 feedforward_message(index, wheel.feedforward, robot.plant)
             except FeedforwardError as error:
-                refused.append(f"wheel {index} keeps the nominal feedforward: {error}")
+                why = str(error).rsplit(": ", 1)[-1]  # the limit, without the coefficients
+                refused.append(f"wheel {index} keeps the nominal feedforward: its refit is "
+                               f"outside the firmware's fixed point ({why})")  # fmt: skip
                 wheel = dataclasses.replace(wheel, feedforward=None)
         wheels.append(wheel)
     return dataclasses.replace(robot, wheels=tuple(wheels)), tuple(refused)
