@@ -78,6 +78,7 @@ class Studio:
         self._reviews: OrderedDict[tuple[str, str, str, bool], tuple[Review, float]] = OrderedDict()
         self._reviews_lock = threading.Lock()
         self._listeners: Listeners[Change] = Listeners()
+        self._model_listeners: Listeners[str] = Listeners()
         self._table = _Table()
 
     # --- motions ---------------------------------------------------------------------------
@@ -148,8 +149,17 @@ class Studio:
 
     def use_robot(self, robot: RobotModel | None) -> None:
         """Review on ``robot``'s own wheels from now on (a connected robot's calibration), or on
-        the nominal plant (None). Reviews already made stay cached under their own model."""
+        the nominal plant (None). Reviews already made stay cached under their own model;
+        `subscribe_model`'s listeners hear of a change, to review what they show again."""
+        if robot == self.robot:
+            return
         self.robot = robot
+        self._model_listeners.emit(self.model)
+
+    def subscribe_model(self, listener: Callable[[str], None]) -> Callable[[], None]:
+        """Call ``listener(model)`` when the reviews' model changes (`use_robot`), from the
+        changing thread; returns the function that unsubscribes it."""
+        return self._model_listeners.subscribe(listener)
 
     @property
     def model(self) -> str:

@@ -114,6 +114,7 @@ class Session:
         self._timestamping = studio.timestamping
         self._worker = threading.Thread(target=self._run, name=f"editor-{name}", daemon=True)
         self._worker.start()
+        self._unsubscribe_model = studio.subscribe_model(lambda _model: self.model_changed())
 
     # --- what tabs call ------------------------------------------------------------------
 
@@ -191,6 +192,13 @@ class Session:
             self._work.review = True
             self._lock.notify_all()
 
+    def model_changed(self) -> None:
+        """The studio's reviews run on another model now (a robot's calibration): review the
+        motion again; the motion itself does not change."""
+        with self._lock:
+            self._work.review = True
+            self._lock.notify_all()
+
     def library_changed(self, change: Change) -> None:
         """A save or delete of this motion from elsewhere (the API, another session)."""
         if change.origin == self.origin:
@@ -201,6 +209,7 @@ class Session:
 
     def close(self, timeout_s: float = 5.0) -> None:
         """Save what is unsaved, then stop the worker."""
+        self._unsubscribe_model()
         with self._lock:
             self._closed = True
             self._lock.notify_all()

@@ -171,3 +171,24 @@ def test_a_release_and_an_undo_save_at_once_while_typing_waits(
     assert session.undo()
     undone = seen.wait(lambda s: s.saved and s.motion.sha256() == released.motion.sha256())
     assert studio.store.get("nod-yes").sha256 == undone.motion.sha256() != start.motion.sha256()
+
+
+def test_a_new_robot_model_reviews_the_open_motion_again(studio: Studio) -> None:
+    """A robot with a calibration connects (`Studio.use_robot`): the motion the editor shows
+    is reviewed again on that robot's wheels, without an edit; and back when it leaves."""
+    from engine.control import random_robot
+
+    session = Session(studio, "nod-yes", "editor-test:nod-yes")
+    try:
+        seen = Seen(session)
+        seen.wait(lambda s: s.review_current and s.derived is not None)
+        robot = random_robot(2)
+        studio.use_robot(robot)
+        calibrated = seen.wait(
+            lambda s: s.derived is not None and s.derived.review.robot == robot.name
+        )
+        assert calibrated.version == seen.snapshots[0].version  # the motion did not change
+        studio.use_robot(None)
+        seen.wait(lambda s: s.derived is not None and s.derived.review.robot == "nominal")
+    finally:
+        session.close()
