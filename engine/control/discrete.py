@@ -81,26 +81,8 @@ def design(
     model = plant(name, pole_scale=pole_scale)
     nominal = plant(name)
     dt_s = 1.0 / rate_hz
-    # Velocity model V = s·P (proper, as P is strictly proper); the angle is its integral, so
-    # the kernel can clip the angle's increment (the speed) and keep V's state as it is.
-    num = np.asarray(model.transfer.num, dtype=np.float64)
-    den = np.asarray(model.transfer.den, dtype=np.float64)
-    if den[-1] == 0.0:
-        v_num, v_den = num, den[:-1]
-    else:
-        v_num, v_den = np.asarray(np.polymul(num, [1.0, 0.0]), np.float64), den
-    Av, Bv, Cv, Dv = signal.tf2ss(v_num, v_den)
-    n = Av.shape[0]
-    A_aug = np.zeros((n + 1, n + 1))
-    A_aug[:n, :n] = Av
-    A_aug[n, :n] = Cv[0]
-    B_aug = np.zeros((n + 1, 1))
-    B_aug[:n] = Bv
-    B_aug[n, 0] = Dv[0, 0]
-    C_aug = np.zeros((1, n + 1))
-    C_aug[0, n] = 1.0
-    # ZOH: the duty is held over each sample, so this is the plant's exact sampled response.
-    Ad, Bd, _, _, _ = signal.cont2discrete((A_aug, B_aug, C_aug, np.zeros((1, 1))), dt_s, "zoh")
+    plant_a, plant_b, plant_e, plant_f = held_increments(model.transfer, dt_s)
+    n = plant_a.shape[0]
     # The controller and the feedforward are designed on the nominal plant, whatever the wheel,
     # unless a wheel brings its own feedforward.
     inverse = nominal.inverse if feedforward is None else feedforward.transfer
@@ -119,16 +101,43 @@ def design(
     system = LoopSystem(
         ctrl_a=ctrl.A, ctrl_b=ctrl.B, ctrl_c=ctrl.C, ctrl_d=ctrl.D,
         ff_a=ffw.A, ff_b=ffw.B, ff_c=ffw.C, ff_d=np.array(ffw.D), ff_differenced=bool(differenced),
-        plant_a=_padded(Ad[:n, :n]), plant_b=_padded(Bd[:n, 0]),
-        plant_e=_padded(Ad[n, :n]), plant_f=np.array(Bd[n, 0]),
+        plant_a=_padded(plant_a), plant_b=_padded(plant_b),
+        plant_e=_padded(plant_e), plant_f=np.array(plant_f),
     )  # fmt: skip
     return Design(
         controller=ctrl,
         feedforward=ffw,
-        plant_hold=_padded(np.linalg.solve(np.eye(n) - Ad[:n, :n], Bd[:n, 0])),
+        plant_hold=_padded(np.asarray(np.linalg.solve(np.eye(n) - plant_a, plant_b), np.float64)),
         hold_pct_per_rad=model.hold_pct_per_rad,
         system=system,
     )
+
+
+def held_increments(
+    transfer: signal.TransferFunction, dt_s: float
+) -> tuple[FloatArray, FloatArray, FloatArray, float]:
+    """(A, B, E, F) of a wheel's plant `transfer` (strictly proper, duty in, angle out) sampled
+    with its input held: the velocity model V = s·P (proper) in controllable form steps
+    z⁺ = A z + B v, and the angle's increment over the sample is E·z + F·v, the exact (ZOH)
+    integral of the velocity, so that the kernel can clip the increment (the top speed)."""
+    num = np.asarray(transfer.num, dtype=np.float64)
+    den = np.asarray(transfer.den, dtype=np.float64)
+    if den[-1] == 0.0:
+        v_num, v_den = num, den[:-1]
+    else:
+        v_num, v_den = np.asarray(np.polymul(num, [1.0, 0.0]), np.float64), den
+    Av, Bv, Cv, Dv = signal.tf2ss(v_num, v_den)
+    n = Av.shape[0]
+    A_aug = np.zeros((n + 1, n + 1))
+    A_aug[:n, :n] = Av
+    A_aug[n, :n] = Cv[0]
+    B_aug = np.zeros((n + 1, 1))
+    B_aug[:n] = Bv
+    B_aug[n, 0] = Dv[0, 0]
+    C_aug = np.zeros((1, n + 1))
+    C_aug[0, n] = 1.0
+    Ad, Bd, _, _, _ = signal.cont2discrete((A_aug, B_aug, C_aug, np.zeros((1, 1))), dt_s, "zoh")
+    return Ad[:n, :n], Bd[:n, 0], Ad[n, :n], float(Bd[n, 0])
 
 
 def channel_system(designs: list[Design]) -> tuple[LoopSystem, FloatArray, FloatArray]:

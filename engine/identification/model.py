@@ -24,6 +24,7 @@ import numpy.typing as npt
 from scipy import signal
 
 from engine.control import plant
+from engine.control.discrete import held_increments
 from engine.errors import IdentificationError
 
 FloatArray = npt.NDArray[np.float64]
@@ -70,27 +71,7 @@ def increment_system(
     """(A, B, E, F) of the unit-gain wheel P_ρ sampled with the duty held, as
     `engine.control.discrete.design` builds them: the velocity model V = s·P in controllable
     form, its integral appended as a last state, the pair discretised exactly (ZOH)."""
-    transfer = continuous_transfer(name, 1.0, pole_scale)
-    num = np.asarray(transfer.num, dtype=np.float64)
-    den = np.asarray(transfer.den, dtype=np.float64)
-    if den[-1] == 0.0:
-        v_num, v_den = num, den[:-1]
-    else:
-        v_num, v_den = np.asarray(np.polymul(num, [1.0, 0.0]), np.float64), den
-    Av, Bv, Cv, Dv = signal.tf2ss(v_num, v_den)
-    n = Av.shape[0]
-    A_aug = np.zeros((n + 1, n + 1))
-    A_aug[:n, :n] = Av
-    A_aug[n, :n] = Cv[0]
-    B_aug = np.zeros((n + 1, 1))
-    B_aug[:n] = Bv
-    B_aug[n, 0] = Dv[0, 0]
-    C_aug = np.zeros((1, n + 1))
-    C_aug[0, n] = 1.0
-    Ad, Bd, _, _, _ = signal.cont2discrete(
-        (A_aug, B_aug, C_aug, np.zeros((1, 1))), 1.0 / rate_hz, "zoh"
-    )
-    return Ad[:n, :n], Bd[:n, 0], Ad[n, :n], float(Bd[n, 0])
+    return held_increments(continuous_transfer(name, 1.0, pole_scale), 1.0 / rate_hz)
 
 
 def increment_filter(name: str, pole_scale: float, rate_hz: float) -> tuple[FloatArray, FloatArray]:
