@@ -26,6 +26,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from draw_control import circle_references  # the circle of docs/control.md, beside this script
 
 from engine import Geometry
 from engine.control import (
@@ -37,7 +38,6 @@ from engine.control import (
 )
 from engine.identification.design import design_experiment
 from engine.identification.identify import identify, simulate_identification
-from engine.kinematics import inverse
 from engine.motion import CONTROL_RATE_HZ
 from engine.review import review
 from studio.motion_file import load_motion
@@ -49,16 +49,6 @@ from studio.robot.twin_log import Executed, executed_run
 
 ROOT = Path(__file__).resolve().parents[1]
 LIBRARY = ROOT / "trajectories"
-
-
-def circle_references(periods: int = 3) -> np.ndarray:
-    """Wheel angles for the ring's centre on a 5 mm circle in the xy-plane at 1 Hz (7.3)."""
-    t = np.arange(int(periods * CONTROL_RATE_HZ)) / CONTROL_RATE_HZ
-    poses = np.zeros((len(t), 6))
-    poses[:, 0] = 5.0 * np.cos(2 * np.pi * t)
-    poses[:, 1] = 5.0 * np.sin(2 * np.pi * t)
-    angles: np.ndarray = inverse(Geometry.default(), poses).angles
-    return angles
 
 
 def circle_rms(robot: RobotModel, feedforward: bool, own: bool) -> np.ndarray:

@@ -164,7 +164,10 @@ class Studio:
     @property
     def model(self) -> str:
         """Which model the reviews run on: the plant, or the calibrated robot's name."""
-        return self.plant if self.robot is None else f"{self.robot.plant}:{self.robot.name}"
+        return self._model_of(self.robot)
+
+    def _model_of(self, robot: RobotModel | None) -> str:
+        return self.plant if robot is None else f"{robot.plant}:{robot.name}"
 
     def review(self, motion: Motion, timestamping: bool | None = None, keep: bool = True) -> Review:
         """The review of ``motion``, from the cache when this exact motion was reviewed with
@@ -172,8 +175,8 @@ class Studio:
         result; False for a drag's previews, a new motion twenty times a second that nobody
         asks for again (each review holds several MB)."""
         stamped = self._stamped(timestamping)
-        robot = self.robot
-        key = (motion.sha256(), self.fingerprint, self.model, stamped)
+        robot = self.robot  # read once: a robot may connect meanwhile
+        key = (motion.sha256(), self.fingerprint, self._model_of(robot), stamped)
         with self._reviews_lock:
             cached = self._reviews.get(key)
             if cached is not None:

@@ -25,6 +25,12 @@ def noise_units(seed: int, amplitude_units: int, samples: int) -> IntArray:
     Per sample: s ^= s << 13; s ^= s >> 17; s ^= s << 5 (32-bit), then
     n = ((s >> 8) · (2A + 1)) >> 24 − A, so n is uniform on [−A, A] to within 2⁻²⁴.
     """
+    return noise_block(seed, amplitude_units, samples)[0]
+
+
+def noise_block(seed: int, amplitude_units: int, samples: int) -> tuple[IntArray, int]:
+    """`noise_units`, and the generator's state after them: the seed of the next block, for a
+    firmware that generates a long experiment's noise a block at a time."""
     if not (0 < seed < 2**32):
         raise IdentificationError(f"seed = {seed}: must be in [1, 2^32)")
     if not (0 <= amplitude_units <= MAX_AMPLITUDE_UNITS):
@@ -44,4 +50,4 @@ def noise_units(seed: int, amplitude_units: int, samples: int) -> IntArray:
         states[k] = s
     span = np.uint64(2 * amplitude_units + 1)
     values = ((states >> np.uint64(8)) * span) >> np.uint64(24)
-    return values.astype(np.int64) - amplitude_units
+    return values.astype(np.int64) - amplitude_units, s

@@ -40,9 +40,18 @@ KP_UNIT_PCT_PER_RAD = 0.01
 """The wire's proportional gain unit, 0.01 %/rad: the thesis's 15 %/rad is 1500."""
 MAX_KP_UNITS = 0xFFFF
 """IDENTIFY carries the gain in 16 bits: up to 655.35 %/rad."""
-_KP_DIVISOR = 20000
+KP_DIVISOR = 20000
 """kp_units · e_units / 20000 is the duty in 0.01 % units: (0.01 %/rad)·(5e-5 rad)/(0.01 %)."""
-_STEPS_PER_COUNT = round(ENCODER_STEP_RAD / ERROR_UNIT_RAD)
+ERROR_UNITS_PER_COUNT = round(ENCODER_STEP_RAD / ERROR_UNIT_RAD)
+"""The encoder's 0.005 rad step in the wire's 50 µrad: 100."""
+
+
+def controller_units(kp_units: int, error_units: IntArray) -> IntArray:
+    """kp · e / 20,000 rounded half away from zero: the controller's output, 0.01 % of duty,
+    in integers as the firmwares compute it (`_run_wheel` inlines the same, per sample)."""
+    magnitude = (np.abs(kp_units * error_units) + KP_DIVISOR // 2) // KP_DIVISOR
+    out: IntArray = np.sign(error_units) * magnitude
+    return out
 
 
 def wire_units(name: str, value: float, unit: float, limit: int) -> int:
@@ -151,8 +160,8 @@ def _run_wheel(
     z0, z1, z2, z3 = z
     limit = SPEED_LIMIT_RAD_S / RATE_HZ
     step = ENCODER_STEP_RAD
-    per_count = _STEPS_PER_COUNT
-    divisor = _KP_DIVISOR
+    per_count = ERROR_UNITS_PER_COUNT
+    divisor = KP_DIVISOR
     half = divisor // 2
     top = MAX_AMPLITUDE_UNITS
     errors = [0] * len(noise)

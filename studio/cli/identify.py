@@ -24,10 +24,15 @@ from engine.interpolation import Interpolation
 from engine.motion import Motion
 from engine.review import review
 from studio.cli.common import CliError, emit_json, freeze_garbage, geometry_of
-from studio.cli.robot import EXIT_INTERRUPTED, EXIT_NOT_COMPLETED, resolved_port
+from studio.cli.robot import (
+    EXIT_INTERRUPTED,
+    EXIT_NOT_COMPLETED,
+    link_timeout_option,
+    resolved_port,
+)
 from studio.robot.errors import IdentifyError, LinkLostError
 from studio.robot.feedforward import FeedforwardError, installable
-from studio.robot.link import LINK_TIMEOUT_S, RobotLink
+from studio.robot.link import RobotLink
 from studio.robot.stream import Outcome
 from studio.robot_file import (
     Identity,
@@ -97,13 +102,7 @@ RGA_BAND_HZ = 10.0
     show_default=True,
     help="The model form the wheels are fitted in (docs/control.md).",
 )
-@click.option(
-    "--link-timeout",
-    "link_timeout_s",
-    type=click.FloatRange(0.05, 10.0),
-    default=LINK_TIMEOUT_S,
-    show_default=True,
-)
+@link_timeout_option
 @click.pass_context
 def identify_command(
     ctx: click.Context,

@@ -28,6 +28,18 @@ EXIT_INTERRUPTED = 130
 POLL_S = 0.05
 
 
+link_timeout_option = click.option(
+    "--link-timeout",
+    "link_timeout_s",
+    type=click.FloatRange(0.05, 10.0),
+    default=LINK_TIMEOUT_S,
+    show_default=True,
+    help="Seconds without a frame from the robot before the link counts as lost; raise it for "
+    "a serial bridge over a network.",
+)
+"""The ``--link-timeout`` option of every command on a robot link."""
+
+
 @click.command("push")
 @click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
 @click.option(
@@ -45,15 +57,7 @@ POLL_S = 0.05
     help="Save the telemetry here (default: FILE's folder/recordings/NAME.json).",
 )
 @click.option("--no-recording", is_flag=True, help="Do not save the telemetry.")
-@click.option(
-    "--link-timeout",
-    "link_timeout_s",
-    type=click.FloatRange(0.05, 10.0),
-    default=LINK_TIMEOUT_S,
-    show_default=True,
-    help="Seconds without a frame from the robot before the link counts as lost; raise it for "
-    "a serial bridge over a network.",
-)
+@link_timeout_option
 @click.option(
     "--plot",
     "plot_out",

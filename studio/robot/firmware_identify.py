@@ -17,20 +17,15 @@ import numpy.typing as npt
 
 from engine.control import DEFAULT_GAIN_SPREAD, ENCODER_STEP_RAD, LoopStep
 from engine.geometry import N_WHEELS
-from engine.identification.noise import MAX_AMPLITUDE_UNITS, noise_units
+from engine.identification.noise import MAX_AMPLITUDE_UNITS, noise_block
+from engine.identification.simulate import ERROR_UNITS_PER_COUNT, controller_units
 from studio.robot.cfirmware.plant import WheelPlant
 from studio.robot.firmware_config import FirmwareConfig
-from studio.robot.messages import IDENT_BATCH, IdentData, Identify
+from studio.robot.messages import IDENT_BATCH, MAX_IDENT_SAMPLES, IdentData, Identify
 
 IntArray = npt.NDArray[np.int64]
 
-MAX_SAMPLES = 1 << 24
-"""The longest experiment: 2²⁴ samples (9.3 hours at 500 Hz)."""
-UNITS_PER_COUNT = 100
-"""The encoder's 0.005 rad step in the wire's 50 µrad."""
-GAIN_DIVISOR = 20_000
-"""kp [0.01 %/rad] · e [50 µrad] = kp · e · 5e-5 % = kp · e / 20,000 in 0.01 % units."""
-DUTY_LIMIT_UNITS = 5000
+DUTY_LIMIT_UNITS = MAX_AMPLITUDE_UNITS
 """±50 % of duty in 0.01 % units."""
 NOISE_CHUNK = 5000
 """Noise values generated at a time (10 s of an experiment, about 2 ms of Python): a long
@@ -44,7 +39,7 @@ def parameters_valid(message: Identify) -> bool:
         and message.flags == 0
         and 1 <= message.kp_units <= 0xFFFF
         and 0 <= message.amplitude_units <= MAX_AMPLITUDE_UNITS
-        and IDENT_BATCH <= message.samples <= MAX_SAMPLES
+        and IDENT_BATCH <= message.samples <= MAX_IDENT_SAMPLES
         and message.samples % IDENT_BATCH == 0
         and 0 < message.seed < 1 << 32
     )
@@ -61,23 +56,6 @@ def experiment_plant(config: FirmwareConfig, angles_rad: npt.NDArray[np.float64]
         pole_scale=config.pole_scale,
         dead_band_pct=config.dead_band_pct,
     )
-
-
-def controller_units(kp_units: int, error_units: IntArray) -> IntArray:
-    """kp · e / 20,000 rounded half away from zero: the controller's output, 0.01 % of duty."""
-    magnitude = (np.abs(kp_units * error_units) + GAIN_DIVISOR // 2) // GAIN_DIVISOR
-    out: IntArray = np.sign(error_units) * magnitude
-    return out
-
-
-def _advanced(state: int, steps: int) -> int:
-    """The xorshift32 state `steps` samples on (the seed of the next chunk of noise):
-    `noise_units`'s three shifts."""
-    for _ in range(steps):
-        state ^= (state << 13) & 0xFFFF_FFFF
-        state ^= state >> 17
-        state ^= (state << 5) & 0xFFFF_FFFF
-    return state
 
 
 class Identification:
@@ -102,8 +80,7 @@ class Identification:
         if offset == 0:
             count = min(NOISE_CHUNK, self.message.samples - self.k)
             amplitude = self.message.amplitude_units
-            self._chunk = noise_units(self._state, amplitude, count)
-            self._state = _advanced(self._state, count)
+            self._chunk, self._state = noise_block(self._state, amplitude, count)
         return int(self._chunk[offset])
 
     def step(self) -> tuple[LoopStep, IdentData | None]:
@@ -112,7 +89,7 @@ class Identification:
         m = self.message
         angles = self.plant.theta.copy()
         counts = self.plant.counts
-        error = -UNITS_PER_COUNT * counts
+        error = -ERROR_UNITS_PER_COUNT * counts
         noise = np.zeros(N_WHEELS, dtype=np.int64)
         noise[m.wheel] = self._noise()
         command = controller_units(m.kp_units, error) + noise

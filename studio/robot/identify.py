@@ -24,6 +24,7 @@ from studio.robot.errors import IdentifyError, LinkLostError, RobotError
 from studio.robot.messages import (
     DUTY_UNIT_PCT,
     IDENT_BATCH,
+    MAX_IDENT_SAMPLES,
     SETPOINT_UNIT_RAD,
     ErrorCode,
     IdentData,
@@ -37,8 +38,6 @@ from studio.robot.messages import (
 )
 from studio.robot.protocol import CONTROL_RATE_HZ
 
-MAX_SAMPLES = 1 << 24
-"""The longest experiment the protocol carries: 2²⁴ samples (9.3 hours)."""
 STALL_TICKS = 50
 """The robot reports IDENTIFYING for this many samples (100 ms) with no IDENT_DATA, which
 it sends every 5th: the experiment has stalled."""
@@ -73,7 +72,7 @@ def identify_message(
          f"kp_pct_per_rad = {kp_pct_per_rad!r}: must be 0.01 to 655.35 %/rad (0.01 steps)"),
         (0 <= amplitude_units <= MAX_AMPLITUDE_UNITS,
          f"amplitude_pct = {amplitude_pct!r}: must be 0 to {MAX_AMPLITUDE_UNITS / 100:g} %"),
-        (IDENT_BATCH <= samples <= MAX_SAMPLES and samples % IDENT_BATCH == 0,
+        (IDENT_BATCH <= samples <= MAX_IDENT_SAMPLES and samples % IDENT_BATCH == 0,
          f"samples = {samples}: must be a multiple of {IDENT_BATCH} in [{IDENT_BATCH}, 2^24]"),
         (0 < seed < 1 << 32, f"seed = {seed}: must be in [1, 2^32)"),
     ]  # fmt: skip

@@ -25,6 +25,9 @@ FIRMWARE_ID_BYTES = 16
 """Bytes of `Info.firmware_id`: ASCII, NUL-padded."""
 IDENT_BATCH = 5
 """Samples an IDENT_DATA frame carries: the robot sends one every 5th sample of an experiment."""
+MAX_IDENT_SAMPLES = 1 << 24
+"""The longest experiment IDENTIFY asks for: 2²⁴ samples (9.3 hours at 500 Hz); a multiple of
+`IDENT_BATCH`, so 2²⁴ − 1 in effect."""
 
 
 class MessageType(IntEnum):

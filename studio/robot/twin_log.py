@@ -18,7 +18,6 @@ import numpy.typing as npt
 
 from engine import Geometry
 from engine.kinematics import forward
-from engine.review_stages import rotation_angle_deg
 from studio.robot.messages import SETPOINT_UNIT_RAD
 
 FloatArray = npt.NDArray[np.float64]
@@ -43,18 +42,10 @@ class Executed:
     def position_error_mm(self, geometry: Geometry, poses: FloatArray) -> FloatArray:
         """(M,) |FK(true angles) − commanded| of the ring's centre, mm, against the motion's
         commanded `poses` (M, 6), warm-started there (NaN where FK does not converge)."""
-        head = self.head_poses(geometry, poses)
+        result = forward(geometry, self.angles_rad, initial=poses)
+        head = np.where(result.converged[:, np.newaxis], result.poses, math.nan)
         error: FloatArray = np.linalg.norm(head[:, :3] - poses[:, :3], axis=1)
         return error
-
-    def rotation_error_deg(self, geometry: Geometry, poses: FloatArray) -> FloatArray:
-        """(M,) angle of the rotation from the commanded to the executed orientation, deg."""
-        return rotation_angle_deg(poses, self.head_poses(geometry, poses))
-
-    def head_poses(self, geometry: Geometry, poses: FloatArray) -> FloatArray:
-        result = forward(geometry, self.angles_rad, initial=poses)
-        head: FloatArray = np.where(result.converged[:, np.newaxis], result.poses, math.nan)
-        return head
 
 
 def executed_run(log: Path, approach_setpoints: int, samples: int) -> Executed:

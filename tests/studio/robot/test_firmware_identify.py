@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from engine.identification.noise import noise_units
+from engine.identification.simulate import controller_units
 from studio.robot import firmware_identify
 from studio.robot.firmware_config import FirmwareConfig
 from studio.robot.firmware_identify import (
     Identification,
-    controller_units,
     experiment_plant,
     parameters_valid,
 )
