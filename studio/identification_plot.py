@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -106,18 +107,8 @@ def _plot_wheels(identification: Identification, path: Path) -> Path:
         phase.semilogx(item.response.frequencies_hz, _phase_deg(g), color=colour, lw=0.9)
     mag.semilogx(f, _db(nominal), "k--", lw=1.0, label=f"nominal ({identification.plant})")
     phase.semilogx(f, _phase_deg(nominal), "k--", lw=1.0)
-    mag.set_ylabel("|G| (dB rad/%)")
-    phase.set_ylabel("phase (deg)")
-    phase.set_xlabel("frequency (Hz)")
-    mag.legend(fontsize=8, ncols=2)
-    for axis in (mag, phase):
-        axis.grid(True, which="both", lw=0.3)
-    mag.set_title("the wheels' frequency responses, G = PS/S")
-    # Fixed margins: the constrained layout measures every log axis's ticks, half the time.
-    fig.subplots_adjust(left=0.11, right=0.97, top=0.94, bottom=0.07, hspace=0.12)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return _saved(fig, mag, phase, "|G| (dB rad/%)", "the wheels' frequency responses, G = PS/S",
+                  2, path)  # fmt: skip
 
 
 def _plot_rga(identification: Identification, path: Path) -> Path:
@@ -139,13 +130,18 @@ def _plot_rga(identification: Identification, path: Path) -> Path:
     )
     angles = np.degrees(np.angle(diagonals))
     phase.set_ylim(min(-10.0, float(np.min(angles))), max(10.0, float(np.max(angles))))
-    mag.set_ylabel("|Λ_ii|")
+    return _saved(fig, mag, phase, "|Λ_ii|", "RGA diagonal, Λ = G ∘ (G⁻¹)ᵀ (thesis 6.3)", 3, path)
+
+
+def _saved(fig: Any, mag: Any, phase: Any, ylabel: str, title: str, ncols: int, path: Path) -> Path:
+    """A magnitude-over-phase figure labelled, gridded and written to `path`."""
+    mag.set_ylabel(ylabel)
     phase.set_ylabel("phase (deg)")
     phase.set_xlabel("frequency (Hz)")
-    mag.legend(fontsize=8, ncols=3)
+    mag.legend(fontsize=8, ncols=ncols)
     for axis in (mag, phase):
         axis.grid(True, which="both", lw=0.3)
-    mag.set_title("RGA diagonal, Λ = G ∘ (G⁻¹)ᵀ (thesis 6.3)")
+    mag.set_title(title)
     # Fixed margins: the constrained layout measures every log axis's ticks, half the time.
     fig.subplots_adjust(left=0.11, right=0.97, top=0.94, bottom=0.07, hspace=0.12)
     fig.savefig(path, dpi=100)
